@@ -1,0 +1,1 @@
+"""The flight control computer: estimation, control, guidance, steering behaviours, missions (issue 4 onward)."""

@@ -1,0 +1,124 @@
+"""A MAVLink 2 endpoint over one serial line: one reader for every message type, a sender, link statistics.
+
+``poll`` reads all the bytes the line holds and returns every complete, valid message in arrival order, so no
+message type is lost the way a ``recv_match(type=...)`` loop loses the others. Corrupt or truncated frames, junk
+between frames and messages outside the dialect are counted in ``stats`` and never handed on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from hil_bridge.contract import HilValue
+from hil_bridge.serial_line import SerialEnd
+
+
+@dataclass
+class LinkStats:
+    """Counters of one end of a link (MAVLink frames and bytes as they crossed this end)."""
+
+    frames_rx: int = 0
+    frames_tx: int = 0
+    bytes_rx: int = 0
+    bytes_tx: int = 0
+    crc_errors: int = 0  # frames whose checksum failed: corrupted on the line
+    bad_frames: int = 0  # other undecodable frames (bad length, flags, payload)
+    junk_bytes: int = 0  # bytes skipped while looking for a frame start
+    unknown_msgids: int = 0  # well-formed frames of ids outside the dialect (their CRC cannot be checked)
+    seq_gaps: int = 0  # frames missing by their sender's sequence numbers: lost on the way
+    tx_dropped: int = 0  # frames this end could not send because the line was backed up
+
+    def as_dict(self) -> dict[str, int]:
+        return asdict(self)
+
+    def summary(self) -> str:
+        return (
+            f"rx {self.frames_rx} frames/{self.bytes_rx} B, tx {self.frames_tx} frames/{self.bytes_tx} B, "
+            f"crc errors {self.crc_errors}, bad {self.bad_frames}, junk {self.junk_bytes} B, "
+            f"unknown ids {self.unknown_msgids}, seq gaps {self.seq_gaps}, tx dropped {self.tx_dropped}"
+        )
+
+
+class MavEndpoint:
+    """MAVLink 2 framing on a ``SerialEnd``, as system ``source_system``/``source_component``."""
+
+    def __init__(self, line: SerialEnd, source_system: int, source_component: int) -> None:
+        self.line = line
+        self.mav = mavlink.MAVLink(None, source_system, source_component)
+        self.mav.robust_parsing = True  # corrupt input becomes MAVLink_bad_data, not an exception
+        self.stats = LinkStats()
+        self._last_seq: dict[tuple[int, int], int] = {}
+
+    @property
+    def name(self) -> str:
+        return self.line.name
+
+    def fileno(self) -> int:
+        return self.line.fileno()
+
+    def send(self, msg: mavlink.MAVLink_message) -> bool:
+        """Pack and send one message; False when the line was backed up and the frame was dropped."""
+        frame = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        if not self.line.write(frame):
+            self.stats.tx_dropped += 1
+            return False
+        self.stats.frames_tx += 1
+        self.stats.bytes_tx += len(frame)
+        return True
+
+    def send_value(self, value: HilValue) -> bool:
+        return self.send(value.to_message())
+
+    def poll(self, timeout_s: float = 0.0) -> list[mavlink.MAVLink_message]:
+        """Every valid message the line holds, waiting up to ``timeout_s`` for the first byte.
+
+        Raises ``LinkClosed`` when the line has been hung up.
+        """
+        self.line.flush()
+        # Waiting callers usually find nothing there yet: select first, then a single read.
+        if timeout_s > 0.0 and not self.line.wait_readable(timeout_s):
+            return []
+        data = self.line.read_available()
+        return self.feed(data) if data else []
+
+    def feed(self, data: bytes) -> list[mavlink.MAVLink_message]:
+        """Parse raw bytes already read from the line (for callers that multiplex several lines)."""
+        self.stats.bytes_rx += len(data)
+        parsed = self.mav.parse_buffer(data)
+        if not parsed:
+            return []
+        good: list[mavlink.MAVLink_message] = []
+        for m in parsed:
+            if isinstance(m, mavlink.MAVLink_bad_data):
+                self._count_bad(m)
+                continue
+            if isinstance(m, mavlink.MAVLink_unknown):
+                self.stats.unknown_msgids += 1
+                continue
+            self._track_sequence(m)
+            self.stats.frames_rx += 1
+            good.append(m)
+        return good
+
+    def _count_bad(self, m: mavlink.MAVLink_bad_data) -> None:
+        reason = str(m.reason)
+        if reason == "Bad prefix":
+            self.stats.junk_bytes += len(m.data)
+        elif "CRC" in reason:
+            self.stats.crc_errors += 1
+        else:
+            self.stats.bad_frames += 1
+
+    def _track_sequence(self, m: mavlink.MAVLink_message) -> None:
+        key = (m.get_srcSystem(), m.get_srcComponent())
+        seq = m.get_seq()
+        last = self._last_seq.get(key)
+        if last is not None:
+            self.stats.seq_gaps += (seq - last - 1) % 256
+        self._last_seq[key] = seq
+
+    def close(self) -> None:
+        self.line.close()

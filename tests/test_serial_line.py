@@ -1,0 +1,150 @@
+"""The virtual serial line as a tty: raw mode, opened by pyserial and pymavlink like a real port, clear errors."""
+
+from __future__ import annotations
+
+import os
+import termios
+import time
+from pathlib import Path
+
+import pytest
+import serial
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
+
+from hil_bridge.endpoint import MavEndpoint
+from hil_bridge.serial_line import (
+    DeviceError,
+    LineFaults,
+    LinkClosed,
+    VirtualSerialLine,
+    bytes_per_second,
+    open_serial_device,
+)
+
+
+def read_exactly(end, n: int, timeout_s: float = 2.0) -> bytes:
+    out = b""
+    deadline = time.monotonic() + timeout_s
+    while len(out) < n and time.monotonic() < deadline:
+        if end.wait_readable(0.05):
+            out += end.read_available()
+    return out
+
+
+@pytest.mark.parametrize("paced", [False, True])
+def test_both_ends_are_raw_ttys(tmp_path: Path, paced: bool) -> None:
+    """Every byte value crosses unchanged both ways: no echo, no CR/LF translation, no flow control bytes eaten."""
+    with VirtualSerialLine(paced=paced, baud=921600, link_path=tmp_path / "veh1") as line:
+        assert os.path.realpath(tmp_path / "veh1") == line.peer_path
+        payload = bytes(range(256)) * 4  # includes \r \n, XON/XOFF, ^C, ^D
+        with line.open_owner_end() as owner, open_serial_device(tmp_path / "veh1") as peer:
+            attrs = termios.tcgetattr(peer.fileno())
+            assert not attrs[3] & (termios.ECHO | termios.ICANON | termios.ISIG)
+            assert not attrs[1] & termios.OPOST and not attrs[0] & (termios.ICRNL | termios.IXON)
+            owner.write(payload)
+            assert read_exactly(peer, len(payload)) == payload
+            peer.write(payload)
+            assert read_exactly(owner, len(payload)) == payload
+            assert read_exactly(owner, 1, timeout_s=0.1) == b"", "no echo of what the owner sent"
+    assert not (tmp_path / "veh1").exists(), "the link is removed on close"
+
+
+def test_pymavlink_and_pyserial_open_the_peer_end_like_a_real_port(tmp_path: Path) -> None:
+    with VirtualSerialLine(link_path=tmp_path / "veh1") as line, line.open_owner_end() as owner:
+        ep = MavEndpoint(owner, 1, 1)
+        conn = mavutil.mavlink_connection(str(tmp_path / "veh1"), baud=921600, source_system=255)
+        try:
+            ep.send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_HELICOPTER, mavlink.MAV_AUTOPILOT_GENERIC,
+                                                      0, 0, 0, 3))
+            msg = conn.recv_match(type="HEARTBEAT", blocking=True, timeout=2)
+            assert msg is not None and msg.type == mavlink.MAV_TYPE_HELICOPTER
+            conn.mav.ping_send(42, 7, 0, 0)
+            got = []
+            deadline = time.monotonic() + 2
+            while not got and time.monotonic() < deadline:
+                got = [m for m in ep.poll(0.05) if m.get_type() == "PING"]
+            assert got and got[0].seq == 7 and got[0].get_srcSystem() == 255
+        finally:
+            conn.close()
+        port = serial.Serial(line.peer_path, 57600, timeout=1)
+        try:
+            owner.write(b"\r\nplain bytes\x00")
+            assert port.read(14) == b"\r\nplain bytes\x00"
+        finally:
+            port.close()
+
+
+def test_peer_may_close_and_reopen_its_end(tmp_path: Path) -> None:
+    """Like a cable staying plugged in: the FCC restarting does not hang the owner's end up."""
+    with VirtualSerialLine(link_path=tmp_path / "veh1") as line, line.open_owner_end() as owner:
+        open_serial_device(tmp_path / "veh1").close()
+        owner.write(b"x")  # no one listening: buffered, not an error
+        with open_serial_device(tmp_path / "veh1") as peer:
+            peer.write(b"hello")
+            assert read_exactly(owner, 5) == b"hello"
+
+
+def test_missing_device_is_one_line_error_naming_it(tmp_path: Path) -> None:
+    missing = tmp_path / "nope" / "ttyUSB9"
+    with pytest.raises(DeviceError) as err:
+        open_serial_device(missing)
+    assert str(missing) in str(err.value) and "\n" not in str(err.value)
+
+
+def test_regular_file_is_not_a_tty(tmp_path: Path) -> None:
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(DeviceError, match="not a tty"):
+        open_serial_device(f)
+
+
+def test_hang_up_is_link_closed_on_both_ends(tmp_path: Path) -> None:
+    for paced in (False, True):
+        line = VirtualSerialLine(paced=paced, link_path=tmp_path / "veh1")
+        owner = line.open_owner_end()
+        peer = open_serial_device(tmp_path / "veh1")
+        line.hang_up()
+        with pytest.raises(LinkClosed):
+            for _ in range(10):
+                peer.wait_readable(0.2)
+                peer.read_available()
+        with pytest.raises(LinkClosed):
+            owner.read_available()
+        peer.close()
+        line.close()
+
+
+def test_injected_hang_up_after_time(tmp_path: Path) -> None:
+    with VirtualSerialLine(faults_a_to_b=LineFaults(hang_up_after_s=0.2)) as line:
+        peer = open_serial_device(line.peer_path)
+        t0 = time.monotonic()
+        with pytest.raises(LinkClosed):
+            while time.monotonic() - t0 < 3.0:
+                peer.wait_readable(0.1)
+                peer.read_available()
+        assert time.monotonic() - t0 >= 0.2
+        peer.close()
+
+
+def test_drop_faults_are_seeded_and_counted() -> None:
+    def run() -> tuple[bytes, int]:
+        faults = LineFaults(drop_rate=0.1, seed=7)
+        with VirtualSerialLine(faults_a_to_b=faults) as line, line.open_owner_end() as owner:
+            with open_serial_device(line.peer_path) as peer:
+                owner.write(bytes(range(256)) * 8)
+                got = read_exactly(peer, 2048, timeout_s=0.5)
+                return got, line.fault_counters[0].bytes_dropped
+    a, dropped = run()
+    b, _ = run()
+    assert a == b, "the same seed drops the same bytes"
+    assert len(a) == 2048 - dropped and 100 < dropped < 320
+
+
+def test_bad_fault_rates_are_refused() -> None:
+    with pytest.raises(ValueError, match="drop_rate"):
+        LineFaults(drop_rate=1.5)
+
+
+def test_bytes_per_second_is_8n1() -> None:
+    assert bytes_per_second(57600) == 5760.0
