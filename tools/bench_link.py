@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import time
 
-
 from hil_bridge.demo import run_demo
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.loopback import synthetic_sample
