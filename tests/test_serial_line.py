@@ -148,3 +148,14 @@ def test_bad_fault_rates_are_refused() -> None:
 
 def test_bytes_per_second_is_8n1() -> None:
     assert bytes_per_second(57600) == 5760.0
+
+
+def test_added_latency_delays_every_byte() -> None:
+    with VirtualSerialLine(faults_a_to_b=LineFaults(latency_s=0.15)) as line, line.open_owner_end() as owner:
+        with open_serial_device(line.peer_path) as peer:
+            t0 = time.monotonic()
+            owner.write(b"late")
+            assert read_exactly(peer, 4, timeout_s=2.0) == b"late"
+            assert time.monotonic() - t0 >= 0.15
+            peer.write(b"back")  # the other direction is unaffected
+            assert read_exactly(owner, 4) == b"back"
