@@ -358,9 +358,8 @@ class VirtualSerialLine:
 
         m_b, s_b, self.peer_path = _open_pty()
         self._fds += [m_b, s_b]  # the slave stays open here, so the cable survives the peer closing and reopening
-        hang_up_after = faults_a_to_b.hang_up_after_s
-        if faults_b_to_a.hang_up_after_s is not None:
-            hang_up_after = min(hang_up_after or faults_b_to_a.hang_up_after_s, faults_b_to_a.hang_up_after_s)
+        hang_ups = [f.hang_up_after_s for f in (faults_a_to_b, faults_b_to_a) if f.hang_up_after_s is not None]
+        hang_up_after = min(hang_ups) if hang_ups else None
         self._hang_up_at = None if hang_up_after is None else time.monotonic() + hang_up_after
 
         needs_relay = paced or faults_a_to_b.alters_bytes or faults_b_to_a.alters_bytes or hang_up_after is not None
