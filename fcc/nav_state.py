@@ -30,6 +30,7 @@ class NavState:
     attitude_q: Quat
     body_rates_frd_rad_s: Vec3
     on_ground: bool = False  # the estimator's belief (landed detector), not the plant's flag
+    position_valid: bool = True  # horizontal position is known (GPS fused recently)
 
     @property
     def euler_rad(self) -> Vec3:

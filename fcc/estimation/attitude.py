@@ -1,0 +1,139 @@
+"""Attitude from gyro, accelerometer and magnetometer: a Mahony complementary filter with gyro-bias estimation.
+
+The gyro is integrated; the accelerometer corrects roll and pitch by comparing the measured specific force with
+the one the current attitude predicts (gravity minus the vehicle's own acceleration, which the inertial navigation
+supplies, so turns and speed changes do not tilt the estimate); the magnetometer corrects yaw alone (its
+horizontal part only, so a disturbed field cannot tilt the estimate either). Mahony, Hamel, Pflimlin, "Nonlinear
+complementary filters on the special orthogonal group", IEEE TAC 53(5), 2008.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+GRAVITY_M_S2 = 9.80665
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeGains:
+    accel_kp_rad_s: float = 0.6  # roll/pitch correction gain: a time constant of ~1.7 s
+    mag_kp_rad_s: float = 0.4  # yaw correction gain
+    bias_ki_rad_s2: float = 0.02  # gyro-bias integral gain
+    max_bias_rad_s: float = 0.1
+    # Specific force far from 1 g (hard manoeuvre or a knock) says little about gravity: weight it down.
+    accel_trust_band_m_s2: float = 3.0
+
+
+def quat_rotate(q: Quat, v: Vec3) -> Vec3:
+    """Body vector v expressed in NED."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    return (
+        (1 - 2 * (y * y + z * z)) * vx + 2 * (x * y - w * z) * vy + 2 * (x * z + w * y) * vz,
+        2 * (x * y + w * z) * vx + (1 - 2 * (x * x + z * z)) * vy + 2 * (y * z - w * x) * vz,
+        2 * (x * z - w * y) * vx + 2 * (y * z + w * x) * vy + (1 - 2 * (x * x + y * y)) * vz,
+    )
+
+
+def quat_rotate_inverse(q: Quat, v: Vec3) -> Vec3:
+    """NED vector v expressed in body axes."""
+    w, x, y, z = q
+    return quat_rotate((w, -x, -y, -z), v)
+
+
+def quat_from_accel_mag(accel_frd: Vec3, mag_frd: Vec3, declination_rad: float = 0.0) -> Quat:
+    """The attitude at rest: roll and pitch from gravity, yaw from the field's horizontal part."""
+    ax, ay, az = accel_frd
+    roll = math.atan2(-ay, -az)
+    pitch = math.atan2(ax, math.hypot(ay, az))
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    mx, my, mz = mag_frd
+    # de-rotate the field by roll and pitch into the local level frame
+    mxh = mx * cp + my * sr * sp + mz * cr * sp
+    myh = my * cr - mz * sr
+    yaw = math.atan2(-myh, mxh) + declination_rad
+    hr, hp, hy = 0.5 * roll, 0.5 * pitch, 0.5 * yaw
+    c1, s1, c2, s2, c3, s3 = math.cos(hr), math.sin(hr), math.cos(hp), math.sin(hp), math.cos(hy), math.sin(hy)
+    return (c1 * c2 * c3 + s1 * s2 * s3, s1 * c2 * c3 - c1 * s2 * s3, c1 * s2 * c3 + s1 * c2 * s3,
+            c1 * c2 * s3 - s1 * s2 * c3)  # fmt: skip
+
+
+class AttitudeFilter:
+    """State: the quaternion and the gyro bias. ``update`` advances both by one IMU sample."""
+
+    def __init__(self, gains: AttitudeGains | None = None, declination_rad: float = 0.0) -> None:
+        self.gains = gains or AttitudeGains()
+        self.declination_rad = declination_rad
+        self.q: Quat = (1.0, 0.0, 0.0, 0.0)
+        self.gyro_bias_rad_s: Vec3 = (0.0, 0.0, 0.0)
+        self.initialized = False
+        self.last_rates_rad_s: Vec3 = (0.0, 0.0, 0.0)
+
+    def initialize(self, accel_frd: Vec3, mag_frd: Vec3) -> None:
+        self.q = quat_from_accel_mag(accel_frd, mag_frd, self.declination_rad)
+        self.gyro_bias_rad_s = (0.0, 0.0, 0.0)
+        self.initialized = True
+
+    def update(
+        self, gyro_frd: Vec3, accel_frd: Vec3, mag_frd: Vec3 | None, dt_s: float, accel_ned_m_s2: Vec3 = (0.0, 0.0, 0.0)
+    ) -> Quat:
+        """One step. ``accel_ned_m_s2`` is the vehicle's own acceleration (from the navigation filter)."""
+        g = self.gains
+        q = self.q
+        ex = ey = ez = 0.0
+        # Accelerometer: measured specific force against the predicted one, both normalized, in body axes.
+        ax, ay, az = accel_frd
+        a_norm = math.sqrt(ax * ax + ay * ay + az * az)
+        if a_norm > 1e-3:
+            an, ae, ad = accel_ned_m_s2
+            px, py, pz = quat_rotate_inverse(q, (an, ae, ad - GRAVITY_M_S2))
+            p_norm = math.sqrt(px * px + py * py + pz * pz)
+            trust = max(0.0, 1.0 - abs(a_norm - p_norm) / g.accel_trust_band_m_s2)
+            if p_norm > 1e-3 and trust > 0.0:
+                mx_, my_, mz_ = ax / a_norm, ay / a_norm, az / a_norm
+                px, py, pz = px / p_norm, py / p_norm, pz / p_norm
+                k = g.accel_kp_rad_s * trust
+                # measured x predicted: the rotation that brings the prediction onto the measurement
+                ex += k * (my_ * pz - mz_ * py)
+                ey += k * (mz_ * px - mx_ * pz)
+                ez += k * (mx_ * py - my_ * px)
+        # Magnetometer: heading error in the level frame, applied about the NED down axis only.
+        if mag_frd is not None:
+            mn, me, _ = quat_rotate(q, mag_frd)
+            if mn * mn + me * me > 1e-8:
+                heading_err = -math.atan2(me, mn) + self.declination_rad  # field should point to magnetic north
+                dn = g.mag_kp_rad_s * heading_err
+                bx, by, bz = quat_rotate_inverse(q, (0.0, 0.0, dn))
+                ex += bx
+                ey += by
+                ez += bz
+        # Bias integrates the correction (limited), rates are corrected.
+        bx, by, bz = self.gyro_bias_rad_s
+        lim = g.max_bias_rad_s
+        bx = min(max(bx - g.bias_ki_rad_s2 * ex * dt_s, -lim), lim)
+        by = min(max(by - g.bias_ki_rad_s2 * ey * dt_s, -lim), lim)
+        bz = min(max(bz - g.bias_ki_rad_s2 * ez * dt_s, -lim), lim)
+        self.gyro_bias_rad_s = (bx, by, bz)
+        wx = gyro_frd[0] - bx
+        wy = gyro_frd[1] - by
+        wz = gyro_frd[2] - bz
+        self.last_rates_rad_s = (wx, wy, wz)
+        wx += ex
+        wy += ey
+        wz += ez
+        # q_dot = 0.5 q (x) (0, w)
+        w0, x0, y0, z0 = q
+        h = 0.5 * dt_s
+        w1 = w0 + h * (-x0 * wx - y0 * wy - z0 * wz)
+        x1 = x0 + h * (w0 * wx + y0 * wz - z0 * wy)
+        y1 = y0 + h * (w0 * wy - x0 * wz + z0 * wx)
+        z1 = z0 + h * (w0 * wz + x0 * wy - y0 * wx)
+        n = 1.0 / math.sqrt(w1 * w1 + x1 * x1 + y1 * y1 + z1 * z1)
+        if w1 < 0.0:
+            n = -n  # keep the scalar part positive: one sign for one attitude
+        self.q = (w1 * n, x1 * n, y1 * n, z1 * n)
+        return self.q

@@ -1,0 +1,225 @@
+"""The FCC's state estimator: HIL_SENSOR and HIL_GPS in, NavState out. Sensors only, never the plant's truth.
+
+Every sample is checked before it is used: a NaN, an infinite or a physically absurd value (beyond what the
+sensor could measure) rejects the whole sample and is counted; a run of rejected IMU samples raises
+``imu_failed``, which the FCC's failsafe acts on instead of flying on garbage. GPS fixes without a 3D fix, out of
+range, or jumping far from the estimate are rejected likewise.
+
+The local NED frame's origin is the first good GPS fix (latitude, longitude and GPS altitude); heights come from
+the barometer, referenced to that same instant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from fcc.estimation.attitude import AttitudeFilter, AttitudeGains, quat_rotate
+from fcc.estimation.inertial_nav import InertialNav, InertialNavGains
+from fcc.nav_state import NavState
+from hil_bridge.contract import FIELD_ABS_PRESSURE, FIELD_ACCEL, FIELD_GYRO, FIELD_MAG, GpsFix, SensorSample
+from hil_bridge.geo import GeoPoint, LocalFrame
+
+# What the sensors can physically report (a ±16 g accelerometer, a ±2000 deg/s gyro, the Earth's field with
+# margin, the atmosphere from sea level to far above a helicopter's ceiling): beyond it a value is garbage.
+MAX_ACCEL_M_S2 = 16 * 9.80665
+MAX_GYRO_RAD_S = math.radians(2000.0)
+MAX_MAG_GAUSS = 4.0
+PRESSURE_RANGE_HPA = (300.0, 1100.0)
+MAX_DT_S = 0.1  # a longer gap between samples is a restart of integration, not one step
+
+
+@dataclass(frozen=True, slots=True)
+class EstimatorConfig:
+    attitude: AttitudeGains = AttitudeGains()
+    nav: InertialNavGains = InertialNavGains()
+    declination_rad: float = math.radians(4.5)  # the local field's declination (a parameter, as PX4's EKF2_MAG_DECL)
+    imu_fail_after: int = 25  # consecutive rejected IMU samples: 0.1 s at 250 Hz
+    gps_timeout_s: float = 1.0
+    gps_gate_m: float = 50.0  # a fix this far from the estimate is rejected (after the first)
+    converge_after_s: float = 3.0  # of clean IMU data and GPS before arming is allowed
+    landed_after_s: float = 1.0
+
+
+@dataclass
+class EstimatorCounters:
+    imu_rejected: int = 0
+    gps_rejected: int = 0
+    time_rejected: int = 0
+
+
+class Estimator:
+    def __init__(self, config: EstimatorConfig | None = None) -> None:
+        self.config = config or EstimatorConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything: at start, and when the plant signals a simulation reset."""
+        self.attitude = AttitudeFilter(self.config.attitude, self.config.declination_rad)
+        self.nav = InertialNav(self.config.nav)
+        self.counters = EstimatorCounters()
+        self.frame: LocalFrame | None = None
+        self.last_time_usec: int | None = None
+        self.last_gps_usec: int | None = None
+        self.consecutive_imu_rejects = 0
+        self.imu_failed = False
+        self._baro_ref_alt_m: float | None = None
+        self._last_baro_alt_m: float | None = None
+        self._clean_since_usec: int | None = None
+        self._still_since_usec: int | None = None
+        self.state: NavState | None = None
+
+    # --- health -------------------------------------------------------------------------------------------
+    def gps_ok(self, now_usec: int | None = None) -> bool:
+        now = self.last_time_usec if now_usec is None else now_usec
+        return (
+            self.last_gps_usec is not None
+            and now is not None
+            and now - self.last_gps_usec <= self.config.gps_timeout_s * 1e6
+        )
+
+    @property
+    def converged(self) -> bool:
+        """Attitude, position and height have had clean data for long enough: arming may be allowed."""
+        if self.imu_failed or self._clean_since_usec is None or self.last_time_usec is None:
+            return False
+        clean_s = (self.last_time_usec - self._clean_since_usec) * 1e-6
+        return (
+            clean_s >= self.config.converge_after_s
+            and self.gps_ok()
+            and self.nav.horizontal_initialized
+            and self.nav.last_gps_innovation_m < 3.0
+        )
+
+    # --- inputs -------------------------------------------------------------------------------------------
+    def on_sensor(self, sample: SensorSample) -> NavState | None:
+        """Fuse one HIL_SENSOR; the new estimate, or None when the sample was refused or nothing is known yet."""
+        if not _imu_sample_ok(sample):
+            self.counters.imu_rejected += 1
+            self._imu_bad()
+            return None
+        if sample.reset:
+            self.reset()  # the simulation restarted: so do we
+        if self.last_time_usec is not None and sample.time_usec <= self.last_time_usec:
+            self.counters.time_rejected += 1
+            return None
+        dt = 0.0 if self.last_time_usec is None else (sample.time_usec - self.last_time_usec) * 1e-6
+        self.last_time_usec = sample.time_usec
+        self.consecutive_imu_rejects = 0
+        if self._clean_since_usec is None:
+            self._clean_since_usec = sample.time_usec
+        has_mag = sample.fields_updated & FIELD_MAG == FIELD_MAG
+        if not self.attitude.initialized or dt > MAX_DT_S:
+            self.attitude.initialize(sample.accel_frd_m_s2, sample.mag_frd_gauss)
+            self._clean_since_usec = sample.time_usec
+            dt = 0.0
+        if dt > 0.0:
+            self.attitude.update(
+                sample.gyro_frd_rad_s, sample.accel_frd_m_s2, sample.mag_frd_gauss if has_mag else None, dt,
+                self.nav.accel_ned_m_s2,
+            )  # fmt: skip
+            self.nav.predict(sample.time_usec, quat_rotate(self.attitude.q, sample.accel_frd_m_s2), dt)
+        if sample.fields_updated & FIELD_ABS_PRESSURE:
+            self._fuse_baro(sample.pressure_alt_m, dt)
+        state = NavState(
+            time_usec=sample.time_usec,
+            position_ned_m=tuple(self.nav.position_ned_m),  # type: ignore[arg-type]
+            velocity_ned_m_s=tuple(self.nav.velocity_ned_m_s),  # type: ignore[arg-type]
+            attitude_q=self.attitude.q,
+            body_rates_frd_rad_s=self.attitude.last_rates_rad_s,
+            on_ground=self._landed(sample.time_usec),
+            position_valid=self.nav.horizontal_initialized and self.gps_ok(sample.time_usec),
+        )
+        self.state = state
+        return state
+
+    def on_gps(self, fix: GpsFix) -> bool:
+        """Fuse one HIL_GPS; False (and counted) when it was refused."""
+        if not _gps_fix_ok(fix):
+            self.counters.gps_rejected += 1
+            return False
+        if self.frame is None:
+            if self._last_baro_alt_m is None:
+                return False  # wait for the barometer so both heights refer to the same instant
+            self.frame = LocalFrame(GeoPoint(fix.lat_deg, fix.lon_deg, fix.alt_msl_m))
+            self._baro_ref_alt_m = self._last_baro_alt_m
+            self.nav.reset_horizontal(0.0, 0.0, fix.velocity_ned_m_s[0], fix.velocity_ned_m_s[1])
+            self.nav.reset_vertical(0.0, fix.velocity_ned_m_s[2])
+            self.last_gps_usec = fix.time_usec
+            return True
+        north, east, _ = self.frame.to_ned(GeoPoint(fix.lat_deg, fix.lon_deg, fix.alt_msl_m))
+        p = self.nav.position_ned_m
+        if math.hypot(north - p[0], east - p[1]) > self.config.gps_gate_m and self.gps_ok(fix.time_usec):
+            self.counters.gps_rejected += 1
+            return False
+        dt = 0.1 if self.last_gps_usec is None else min(max((fix.time_usec - self.last_gps_usec) * 1e-6, 0.0), 1.0)
+        if not self.gps_ok(fix.time_usec):  # after an outage, start again from the fix
+            self.nav.reset_horizontal(north, east, fix.velocity_ned_m_s[0], fix.velocity_ned_m_s[1])
+        else:
+            self.nav.correct_gps(fix.time_usec, north, east, fix.velocity_ned_m_s[0], fix.velocity_ned_m_s[1], dt)
+        self.last_gps_usec = fix.time_usec
+        return True
+
+    # --- internals ----------------------------------------------------------------------------------------
+    def _imu_bad(self) -> None:
+        self.consecutive_imu_rejects += 1
+        self._clean_since_usec = None
+        if self.consecutive_imu_rejects >= self.config.imu_fail_after:
+            self.imu_failed = True
+
+    def _fuse_baro(self, pressure_alt_m: float, dt_s: float) -> None:
+        self._last_baro_alt_m = pressure_alt_m
+        if self._baro_ref_alt_m is None:
+            return
+        down = -(pressure_alt_m - self._baro_ref_alt_m)
+        if not self.nav.vertical_initialized:
+            self.nav.reset_vertical(down)
+        elif dt_s > 0.0:
+            self.nav.correct_height(down, dt_s)
+
+    def _landed(self, now_usec: int) -> bool:
+        v = self.nav.velocity_ned_m_s
+        rates = self.attitude.last_rates_rad_s
+        still = (
+            abs(v[2]) < 0.3
+            and math.hypot(v[0], v[1]) < 0.5
+            and math.sqrt(rates[0] ** 2 + rates[1] ** 2 + rates[2] ** 2) < 0.15
+        )
+        if not still:
+            self._still_since_usec = None
+            return False
+        if self._still_since_usec is None:
+            self._still_since_usec = now_usec
+        return (now_usec - self._still_since_usec) * 1e-6 >= self.config.landed_after_s
+
+
+def _finite(values: tuple[float, ...]) -> bool:
+    return all(math.isfinite(x) for x in values)
+
+
+def _imu_sample_ok(s: SensorSample) -> bool:
+    need = FIELD_ACCEL | FIELD_GYRO
+    if s.fields_updated & need != need:
+        return False
+    a, w, m = s.accel_frd_m_s2, s.gyro_frd_rad_s, s.mag_frd_gauss
+    if not (_finite(a) and _finite(w) and _finite(m) and math.isfinite(s.pressure_alt_m)):
+        return False
+    if max(abs(x) for x in a) > MAX_ACCEL_M_S2 or max(abs(x) for x in w) > MAX_GYRO_RAD_S:
+        return False
+    if max(abs(x) for x in m) > MAX_MAG_GAUSS:
+        return False
+    if s.fields_updated & FIELD_ABS_PRESSURE:
+        lo, hi = PRESSURE_RANGE_HPA
+        if not (lo <= s.abs_pressure_hpa <= hi):
+            return False
+    return True
+
+
+def _gps_fix_ok(f: GpsFix) -> bool:
+    return (
+        f.fix_type >= 3
+        and _finite((f.lat_deg, f.lon_deg, f.alt_msl_m, *f.velocity_ned_m_s))
+        and -90.0 <= f.lat_deg <= 90.0
+        and -180.0 <= f.lon_deg <= 180.0
+        and max(abs(x) for x in f.velocity_ned_m_s) < 100.0
+    )
