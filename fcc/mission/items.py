@@ -1,0 +1,150 @@
+"""Mission items as stored by the FCC: the fields of MISSION_ITEM_INT, frozen, and their validation.
+
+An item keeps exactly what the GCS sent (integer degE7 latitude and longitude in global frames), so a download
+gives back the upload unchanged. ``validate_item`` returns the MAV_MISSION_RESULT the mission protocol answers
+with: the spec's codes, e.g. MAV_MISSION_INVALID_PARAM5_X for a latitude out of range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import common as mavlink
+
+MISSION = mavlink.MAV_MISSION_TYPE_MISSION
+FENCE = mavlink.MAV_MISSION_TYPE_FENCE
+RALLY = mavlink.MAV_MISSION_TYPE_RALLY
+
+GLOBAL_FRAMES = frozenset({
+    mavlink.MAV_FRAME_GLOBAL,
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    mavlink.MAV_FRAME_GLOBAL_INT,
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+})
+# Frames whose z is relative to home rather than above mean sea level.
+RELATIVE_ALT_FRAMES = frozenset({mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT})
+
+NAV_COMMANDS = frozenset({
+    mavlink.MAV_CMD_NAV_WAYPOINT,
+    mavlink.MAV_CMD_NAV_TAKEOFF,
+    mavlink.MAV_CMD_NAV_LAND,
+    mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    mavlink.MAV_CMD_NAV_LOITER_TIME,
+    mavlink.MAV_CMD_NAV_LOITER_UNLIM,
+})
+DO_COMMANDS = frozenset({mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_CMD_DO_JUMP})
+FENCE_COMMANDS = frozenset({
+    mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT,
+    mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+    mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+    mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
+    mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+})
+POLYGON_VERTICES = frozenset({
+    mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+    mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+})
+RALLY_COMMANDS = frozenset({mavlink.MAV_CMD_NAV_RALLY_POINT})
+SUPPORTED = {MISSION: NAV_COMMANDS | DO_COMMANDS, FENCE: FENCE_COMMANDS, RALLY: RALLY_COMMANDS}
+# Commands without a position: their x, y, z are not checked.
+POSITIONLESS = frozenset({mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_CMD_DO_JUMP,
+                          mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH})  # fmt: skip
+
+MAX_ALTITUDE_M = 10_000.0
+
+
+@dataclass(frozen=True, slots=True)
+class MissionItem:
+    """One MISSION_ITEM_INT, field for field (x, y in degE7 for global frames, z in metres)."""
+
+    seq: int
+    frame: int
+    command: int
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    x: int = 0
+    y: int = 0
+    z: float = 0.0
+    current: int = 0
+    autocontinue: int = 1
+    mission_type: int = MISSION
+
+    @property
+    def lat_deg(self) -> float:
+        return self.x * 1e-7
+
+    @property
+    def lon_deg(self) -> float:
+        return self.y * 1e-7
+
+    @property
+    def has_position(self) -> bool:
+        return self.command not in POSITIONLESS and not (self.x == 0 and self.y == 0)
+
+
+def validate_item(item: MissionItem, count: int) -> int:
+    """The MAV_MISSION_RESULT for one item of a plan of ``count`` items (MAV_MISSION_ACCEPTED when good)."""
+    if item.command not in SUPPORTED.get(item.mission_type, frozenset()):
+        return mavlink.MAV_MISSION_UNSUPPORTED
+    if item.command not in POSITIONLESS and item.frame not in GLOBAL_FRAMES:
+        return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
+    params = (item.param1, item.param2, item.param3, item.param4)
+    for i, value in enumerate(params):
+        # NaN is the spec's "unset" in params 1-4 of many commands (e.g. yaw of NAV_WAYPOINT); inf never is.
+        if math.isinf(value):
+            return mavlink.MAV_MISSION_INVALID_PARAM1 + i
+    if not math.isfinite(item.z):
+        return mavlink.MAV_MISSION_INVALID_PARAM7
+    cmd = item.command
+    if cmd not in POSITIONLESS:
+        if not -900_000_000 <= item.x <= 900_000_000:
+            return mavlink.MAV_MISSION_INVALID_PARAM5_X
+        if not -1_800_000_000 <= item.y <= 1_800_000_000:
+            return mavlink.MAV_MISSION_INVALID_PARAM6_Y
+        if abs(item.z) > MAX_ALTITUDE_M:
+            return mavlink.MAV_MISSION_INVALID_PARAM7
+    if cmd == mavlink.MAV_CMD_DO_JUMP:
+        target, repeat = item.param1, item.param2
+        if not (math.isfinite(target) and target == int(target) and 0 <= target < count and target != item.seq):
+            return mavlink.MAV_MISSION_INVALID_PARAM1
+        if not (math.isfinite(repeat) and repeat == int(repeat) and repeat >= -1):
+            return mavlink.MAV_MISSION_INVALID_PARAM2
+    elif cmd == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+        if not (math.isfinite(item.param2) and (item.param2 == -1 or 0.0 < item.param2 <= 30.0)):
+            return mavlink.MAV_MISSION_INVALID_PARAM2
+    elif cmd == mavlink.MAV_CMD_NAV_LOITER_TIME:
+        if not (math.isfinite(item.param1) and item.param1 >= 0.0):
+            return mavlink.MAV_MISSION_INVALID_PARAM1
+    elif cmd in (mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION):
+        if not (math.isfinite(item.param1) and item.param1 > 0.0):
+            return mavlink.MAV_MISSION_INVALID_PARAM1
+    elif cmd in POLYGON_VERTICES and not (
+        math.isfinite(item.param1) and item.param1 >= 3 and item.param1 == int(item.param1)
+    ):
+        return mavlink.MAV_MISSION_INVALID_PARAM1
+    return mavlink.MAV_MISSION_ACCEPTED
+
+
+def validate_plan(items: tuple[MissionItem, ...]) -> tuple[int, int]:
+    """(MAV_MISSION_RESULT, index of the first bad item or -1) for a whole plan: items, then polygon structure."""
+    for i, item in enumerate(items):
+        if item.seq != i:
+            return mavlink.MAV_MISSION_INVALID_SEQUENCE, i
+        result = validate_item(item, len(items))
+        if result != mavlink.MAV_MISSION_ACCEPTED:
+            return result, i
+    # Polygon vertices come in runs of exactly param1 items of the same command.
+    i = 0
+    while i < len(items):
+        if items[i].command in POLYGON_VERTICES:
+            n = int(items[i].param1)
+            run = items[i : i + n]
+            if len(run) < n or any(it.command != items[i].command or int(it.param1) != n for it in run):
+                return mavlink.MAV_MISSION_INVALID_PARAM1, i
+            i += n
+        else:
+            i += 1
+    return mavlink.MAV_MISSION_ACCEPTED, -1
