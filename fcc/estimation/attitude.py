@@ -20,9 +20,9 @@ GRAVITY_M_S2 = 9.80665
 
 @dataclass(frozen=True, slots=True)
 class AttitudeGains:
-    accel_kp_rad_s: float = 0.6  # roll/pitch correction gain: a time constant of ~1.7 s
-    mag_kp_rad_s: float = 0.4  # yaw correction gain
-    bias_ki_rad_s2: float = 0.02  # gyro-bias integral gain
+    accel_kp_rad_s: float = 1.0  # roll/pitch correction gain: a time constant of ~1 s
+    mag_kp_rad_s: float = 0.8  # yaw correction gain
+    bias_ki_rad_s2: float = 0.1  # gyro-bias integral gain: the bias settles in ~10 s
     max_bias_rad_s: float = 0.1
     # Specific force far from 1 g (hard manoeuvre or a knock) says little about gravity: weight it down.
     accel_trust_band_m_s2: float = 3.0

@@ -26,6 +26,7 @@ MAX_ACCEL_M_S2 = 16 * 9.80665
 MAX_GYRO_RAD_S = math.radians(2000.0)
 MAX_MAG_GAUSS = 4.0
 PRESSURE_RANGE_HPA = (300.0, 1100.0)
+GPS_ACCEL_TAU_S = 0.3  # low-pass of the GPS-derived acceleration (velocity noise differentiated is loud)
 MAX_DT_S = 0.1  # a longer gap between samples is a restart of integration, not one step
 
 
@@ -53,6 +54,13 @@ class Estimator:
         self.config = config or EstimatorConfig()
         self.reset()
 
+    def reconfigure(self, config: EstimatorConfig) -> None:
+        """New parameters without losing the estimate (a GCS tuning in flight)."""
+        self.config = config
+        self.attitude.gains = config.attitude
+        self.attitude.declination_rad = config.declination_rad
+        self.nav.set_gains(config.nav)
+
     def reset(self) -> None:
         """Forget everything: at start, and when the plant signals a simulation reset."""
         self.attitude = AttitudeFilter(self.config.attitude, self.config.declination_rad)
@@ -68,6 +76,11 @@ class Estimator:
         self._clean_since_usec: int | None = None
         self._still_since_usec: int | None = None
         self.state: NavState | None = None
+        # The vehicle's acceleration from GPS velocity, low-passed: independent of the attitude estimate, so it
+        # can tell the attitude filter how much of the specific force is not gravity (the inertial navigation's
+        # own acceleration is the accelerometer rotated by that very attitude, and would only echo it back).
+        self._gps_accel_ned_m_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._last_gps_velocity: tuple[int, tuple[float, float, float]] | None = None
 
     # --- health -------------------------------------------------------------------------------------------
     def gps_ok(self, now_usec: int | None = None) -> bool:
@@ -116,7 +129,7 @@ class Estimator:
         if dt > 0.0:
             self.attitude.update(
                 sample.gyro_frd_rad_s, sample.accel_frd_m_s2, sample.mag_frd_gauss if has_mag else None, dt,
-                self.nav.accel_ned_m_s2,
+                self._gps_accel_ned_m_s2 if self.gps_ok(sample.time_usec) else (0.0, 0.0, 0.0),
             )  # fmt: skip
             self.nav.predict(sample.time_usec, quat_rotate(self.attitude.q, sample.accel_frd_m_s2), dt)
         if sample.fields_updated & FIELD_ABS_PRESSURE:
@@ -147,6 +160,7 @@ class Estimator:
             self.nav.reset_vertical(0.0, fix.velocity_ned_m_s[2])
             self.last_gps_usec = fix.time_usec
             return True
+        self._update_gps_accel(fix)
         north, east, _ = self.frame.to_ned(GeoPoint(fix.lat_deg, fix.lon_deg, fix.alt_msl_m))
         p = self.nav.position_ned_m
         if math.hypot(north - p[0], east - p[1]) > self.config.gps_gate_m and self.gps_ok(fix.time_usec):
@@ -161,6 +175,21 @@ class Estimator:
         return True
 
     # --- internals ----------------------------------------------------------------------------------------
+    def _update_gps_accel(self, fix: GpsFix) -> None:
+        last = self._last_gps_velocity
+        self._last_gps_velocity = (fix.time_usec, fix.velocity_ned_m_s)
+        if last is None:
+            return
+        dt = (fix.time_usec - last[0]) * 1e-6
+        if not 0.0 < dt <= 0.5:
+            self._gps_accel_ned_m_s2 = (0.0, 0.0, 0.0)
+            return
+        alpha = dt / (GPS_ACCEL_TAU_S + dt)
+        self._gps_accel_ned_m_s2 = tuple(  # type: ignore[assignment]
+            a + alpha * ((v - v0) / dt - a)
+            for a, v, v0 in zip(self._gps_accel_ned_m_s2, fix.velocity_ned_m_s, last[1], strict=True)
+        )
+
     def _imu_bad(self) -> None:
         self.consecutive_imu_rejects += 1
         self._clean_since_usec = None

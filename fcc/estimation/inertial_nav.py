@@ -49,6 +49,11 @@ class InertialNav:
         self.vertical_initialized = False
         self.last_gps_innovation_m = 0.0
 
+    def set_gains(self, gains: InertialNavGains) -> None:
+        self.gains = gains
+        self._h_gains = _gains(gains.horizontal_tau_s)
+        self._v_gains = _gains(gains.vertical_tau_s)
+
     def reset_horizontal(self, north_m: float, east_m: float, vn: float, ve: float) -> None:
         self.position_ned_m[0:2] = [north_m, east_m]
         self.velocity_ned_m_s[0:2] = [vn, ve]

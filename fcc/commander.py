@@ -1,0 +1,477 @@
+"""Flight modes, arming and failsafes: what the vehicle should do this cycle, as a ControlSetpoint.
+
+Pure of I/O: the node feeds it the estimate, the time (simulated, from HIL_SENSOR) and the GCS's commands; it
+answers with a setpoint (None while disarmed) and queues events (STATUSTEXT lines, MISSION_ITEM_REACHED). The
+modes, and the number each has in HEARTBEAT.custom_mode (docs/fcc.md):
+
+| mode | custom_mode | what it does |
+|---|---|---|
+| STANDBY | 1 | on the ground; disarmed, or armed and idle (auto-disarm after ``COM_DISARM_S``) |
+| TAKEOFF | 2 | climb vertically to the take-off altitude, then HOLD (or go on with the mission) |
+| MISSION | 3 | fly the stored items in order, each reached within ``NAV_ACC_RAD_M`` |
+| HOLD | 4 | hold the position, height and heading where it was entered |
+| RTL | 5 | climb to ``RTL_ALT_M`` (if lower), fly home, land |
+| LAND | 6 | descend where it is, disarm on touchdown |
+
+Failsafes (each reaction documented in docs/fcc.md): GPS lost in flight -> LAND without position hold; IMU data
+garbage (the estimator's ``imu_failed``) -> LAND on the last good estimate; GCS link lost (after one was seen) ->
+RTL unless flying a mission (``FS_GCS_ACT``); HIL link silent -> nothing can be flown without sensors, so the FCC
+reports it and, when sensors come back after a gap, re-enters HOLD.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from enum import IntEnum
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from fcc.control.setpoint import ControlSetpoint
+from fcc.guidance import GuidanceParams, leg_guidance
+from fcc.mission import MissionItem, MissionSequencer
+from fcc.mission.items import NAV_COMMANDS, RELATIVE_ALT_FRAMES
+from fcc.nav_state import NavState
+from hil_bridge.geo import GeoPoint, LocalFrame
+
+NE = tuple[float, float]
+
+
+class FlightMode(IntEnum):
+    STANDBY = 1
+    TAKEOFF = 2
+    MISSION = 3
+    HOLD = 4
+    RTL = 5
+    LAND = 6
+
+
+@dataclass(frozen=True, slots=True)
+class CommanderParams:
+    """Flight-logic parameters (registered in fcc.fcc_params with these defaults and ranges)."""
+
+    cruise_speed_m_s: float = 5.0
+    max_side_speed_m_s: float = 5.0
+    acceptance_radius_m: float = 2.0
+    acceptance_alt_m: float = 1.0
+    takeoff_alt_m: float = 10.0
+    climb_rate_m_s: float = 1.5
+    land_speed_m_s: float = 0.8
+    land_slow_speed_m_s: float = 0.4  # below land_slow_height_m
+    land_slow_height_m: float = 2.0
+    rtl_alt_m: float = 15.0
+    disarm_after_idle_s: float = 10.0
+    touchdown_s: float = 1.0
+    gcs_failsafe_action: int = 2  # 0 none, 1 RTL always, 2 RTL unless in a mission
+    guidance: GuidanceParams = GuidanceParams()
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    severity: int  # MAV_SEVERITY
+    text: str
+
+
+class Commander:
+    def __init__(self, params: CommanderParams | None = None) -> None:
+        self.params = params or CommanderParams()
+        self.mode = FlightMode.STANDBY
+        self.armed = False
+        self.frame: LocalFrame | None = None  # the estimator's origin, to place lat/lon items
+        self.home_ned_m: tuple[float, float, float] | None = None
+        self.mission: tuple[MissionItem, ...] = ()
+        self.sequencer = MissionSequencer(())
+        self.events: deque[Event] = deque(maxlen=64)
+        self.reached: deque[int] = deque(maxlen=64)  # MISSION_ITEM_REACHED to send
+        self.speed_m_s = self.params.cruise_speed_m_s
+        self.nav: NavState | None = None
+        self.gps_ok = False
+        self.imu_failed = False
+        self._hold_point: tuple[float, float, float, float] | None = None  # n, e, d, yaw
+        self._leg_start: NE | None = None
+        self._target_down: float | None = None  # ramped height target
+        self._takeoff_then_mission = False
+        self._loiter_until_usec: int | None = None
+        self._idle_since_usec: int | None = None
+        self._touchdown_since_usec: int | None = None
+        self._rtl_phase = ""
+        self._land_point: NE | None = None
+        self._dt_s = 0.0
+
+    # --- inputs from the node ---------------------------------------------------------------------------------
+    def say(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+        self.events.append(Event(severity, text))
+
+    def set_mission(self, items: tuple[MissionItem, ...]) -> None:
+        """A new accepted plan replaces the old one; a mission being flown restarts at its first item."""
+        self.mission = items
+        self.sequencer = MissionSequencer(items)
+        if self.mode == FlightMode.MISSION:
+            self._enter(FlightMode.HOLD, "mission replaced: holding")
+
+    def prearm_failure(self) -> str | None:
+        """Why arming is refused now, or None."""
+        if self.nav is None:
+            return "no estimate yet"
+        if not self.gps_ok:
+            return "no GPS fix"
+        if self.imu_failed:
+            return "IMU data invalid"
+        if not self.nav.on_ground:
+            return "not landed"
+        return None
+
+    def arm(self, converged: bool) -> int:
+        if self.armed:
+            return mavlink.MAV_RESULT_ACCEPTED
+        why = self.prearm_failure() or (None if converged else "estimator not converged")
+        if why is not None:
+            self.say(f"Arming denied: {why}", mavlink.MAV_SEVERITY_CRITICAL)
+            return mavlink.MAV_RESULT_DENIED
+        assert self.nav is not None
+        self.armed = True
+        self.home_ned_m = self.nav.position_ned_m  # home is where the vehicle armed
+        self._idle_since_usec = self.nav.time_usec
+        self.mode = FlightMode.STANDBY
+        self.say("Armed")
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def disarm(self, force: bool = False) -> int:
+        if not self.armed:
+            return mavlink.MAV_RESULT_ACCEPTED
+        if not force and self.nav is not None and not self.nav.on_ground:
+            self.say("Disarm denied: in flight (use force)", mavlink.MAV_SEVERITY_WARNING)
+            return mavlink.MAV_RESULT_DENIED
+        self._disarm("Disarmed")
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def takeoff(self, altitude_m: float | None = None) -> int:
+        """NAV_TAKEOFF: climb to ``altitude_m`` above home (NaN or None: TAKEOFF_ALT_M)."""
+        if altitude_m is not None and math.isfinite(altitude_m) and not 1.0 <= altitude_m <= 500.0:
+            return mavlink.MAV_RESULT_DENIED
+        if not self.armed or self.nav is None or not self.gps_ok:
+            self.say("Takeoff denied: not armed", mavlink.MAV_SEVERITY_WARNING)
+            return mavlink.MAV_RESULT_DENIED
+        alt = altitude_m if altitude_m is not None and math.isfinite(altitude_m) else self.params.takeoff_alt_m
+        self._start_takeoff(alt, then_mission=False)
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def set_mode(self, mode: FlightMode) -> int:
+        if mode == self.mode:
+            return mavlink.MAV_RESULT_ACCEPTED
+        if not self.armed:
+            if mode == FlightMode.STANDBY:
+                return mavlink.MAV_RESULT_ACCEPTED
+            self.say(f"{mode.name} denied: not armed", mavlink.MAV_SEVERITY_WARNING)
+            return mavlink.MAV_RESULT_DENIED
+        if self.nav is None:
+            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+        if mode == FlightMode.MISSION:
+            return self.start_mission()
+        if mode == FlightMode.TAKEOFF:
+            return self.takeoff(None)
+        if mode in (FlightMode.HOLD, FlightMode.RTL) and not self.gps_ok:
+            self.say(f"{mode.name} denied: no GPS", mavlink.MAV_SEVERITY_WARNING)
+            return mavlink.MAV_RESULT_DENIED
+        if mode == FlightMode.STANDBY:
+            return mavlink.MAV_RESULT_DENIED if not self.nav.on_ground else mavlink.MAV_RESULT_ACCEPTED
+        self._enter(mode, f"Mode {mode.name}")
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def start_mission(self, first_seq: int | None = None) -> int:
+        if not self.armed or self.nav is None:
+            self.say("Mission denied: not armed", mavlink.MAV_SEVERITY_WARNING)
+            return mavlink.MAV_RESULT_DENIED
+        if not self.mission:
+            self.say("Mission denied: no mission", mavlink.MAV_SEVERITY_WARNING)
+            return mavlink.MAV_RESULT_DENIED
+        if first_seq is not None and not self.sequencer.set_current(first_seq):
+            return mavlink.MAV_RESULT_DENIED
+        if self.sequencer.finished:
+            self.sequencer = MissionSequencer(self.mission)
+        if self.nav.on_ground:  # a mission from the ground starts with a climb
+            first = self.sequencer.current_nav_item()
+            alt = self.params.takeoff_alt_m
+            if first is not None and first.command == mavlink.MAV_CMD_NAV_TAKEOFF:
+                alt = self._item_height_m(first)
+            self._start_takeoff(alt, then_mission=True)
+            return mavlink.MAV_RESULT_ACCEPTED
+        self._enter(FlightMode.MISSION, "Mission started")
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def set_current(self, seq: int) -> int:
+        if not self.sequencer.set_current(seq):
+            return mavlink.MAV_RESULT_DENIED
+        self._leg_start = None
+        self._loiter_until_usec = None
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def change_speed(self, speed_m_s: float) -> int:
+        if not (math.isfinite(speed_m_s) and 0.0 < speed_m_s <= 20.0):
+            return mavlink.MAV_RESULT_DENIED
+        self.speed_m_s = speed_m_s
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def reposition(self, north_m: float, east_m: float, down_m: float | None) -> int:
+        """DO_REPOSITION: hold at a new point (the current height when down_m is None)."""
+        if not self.armed or self.nav is None or self.nav.on_ground or not self.gps_ok:
+            return mavlink.MAV_RESULT_DENIED
+        d = self.nav.position_ned_m[2] if down_m is None else down_m
+        self.mode = FlightMode.HOLD
+        self._hold_point = (north_m, east_m, d, self.nav.yaw_rad)
+        self.say("Repositioning")
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def gcs_lost(self) -> None:
+        action = self.params.gcs_failsafe_action
+        if not self.armed or self.nav is None or self.nav.on_ground or action == 0:
+            return
+        if action == 2 and self.mode == FlightMode.MISSION:
+            self.say("GCS link lost: continuing the mission", mavlink.MAV_SEVERITY_WARNING)
+            return
+        if self.mode not in (FlightMode.RTL, FlightMode.LAND):
+            self._enter(FlightMode.RTL, "GCS link lost: returning", mavlink.MAV_SEVERITY_CRITICAL)
+
+    def hil_resumed(self) -> None:
+        """Sensors came back after a silence: whatever was under way, hold first."""
+        if self.armed and self.nav is not None and not self.nav.on_ground and self.mode not in (
+            FlightMode.LAND, FlightMode.RTL
+        ):  # fmt: skip
+            self._enter(FlightMode.HOLD, "HIL link back: holding", mavlink.MAV_SEVERITY_WARNING)
+
+    # --- the cycle --------------------------------------------------------------------------------------------
+    def update(self, nav: NavState, gps_ok: bool, imu_failed: bool) -> ControlSetpoint | None:
+        """The setpoint for this cycle, or None when the rotor must be at minimum (disarmed or idle)."""
+        self._dt_s = 0.0 if self.nav is None else min(max((nav.time_usec - self.nav.time_usec) * 1e-6, 0.0), 0.1)
+        self.nav = nav
+        self._failsafes(gps_ok, imu_failed)
+        if not self.armed:
+            return None
+        mode = self.mode
+        if mode == FlightMode.STANDBY:
+            return self._standby(nav)
+        if mode == FlightMode.TAKEOFF:
+            return self._takeoff(nav)
+        if mode == FlightMode.MISSION:
+            return self._mission(nav)
+        if mode == FlightMode.HOLD:
+            return self._hold(nav)
+        if mode == FlightMode.RTL:
+            return self._rtl(nav)
+        return self._land(nav)
+
+    # --- modes ------------------------------------------------------------------------------------------------
+    def _standby(self, nav: NavState) -> ControlSetpoint | None:
+        if self._idle_since_usec is None:
+            self._idle_since_usec = nav.time_usec
+        if (nav.time_usec - self._idle_since_usec) * 1e-6 >= self.params.disarm_after_idle_s:
+            self._disarm("Disarmed: idle on the ground")
+        return None
+
+    def _start_takeoff(self, altitude_m: float, then_mission: bool) -> None:
+        nav = self.nav
+        assert nav is not None
+        home_d = self.home_ned_m[2] if self.home_ned_m is not None else 0.0
+        self._hold_point = (nav.position_ned_m[0], nav.position_ned_m[1], home_d - altitude_m, nav.yaw_rad)
+        self._target_down = nav.position_ned_m[2]
+        self._takeoff_then_mission = then_mission
+        self.mode = FlightMode.TAKEOFF
+        self._idle_since_usec = None
+        self.say(f"Takeoff to {altitude_m:.1f} m")
+
+    def _takeoff(self, nav: NavState) -> ControlSetpoint:
+        assert self._hold_point is not None
+        n, e, d_goal, yaw = self._hold_point
+        d_sp = self._ramp_down(nav, d_goal, self.params.climb_rate_m_s)
+        if abs(nav.position_ned_m[2] - d_goal) < self.params.acceptance_alt_m * 0.5:
+            if self._takeoff_then_mission:
+                first = self.sequencer.current_nav_item()
+                if first is not None and first.command == mavlink.MAV_CMD_NAV_TAKEOFF:
+                    self._item_reached()
+                self._enter(FlightMode.MISSION, "Mission started")
+            else:
+                self._enter(FlightMode.HOLD, "Takeoff complete")
+                self._hold_point = (n, e, d_goal, yaw)  # hold the take-off height, not where it was reached
+        climbing = d_sp > d_goal
+        return ControlSetpoint(position_ne_m=(n, e), down_m=d_sp,
+                               climb_rate_m_s=self.params.climb_rate_m_s if climbing else None, yaw_rad=yaw)
+
+    def _hold(self, nav: NavState) -> ControlSetpoint:
+        if self._hold_point is None:
+            self._hold_point = (*nav.position_ned_m, nav.yaw_rad)
+        n, e, d, yaw = self._hold_point
+        return ControlSetpoint(position_ne_m=(n, e) if self.gps_ok else None,
+                               velocity_ne_m_s=None if self.gps_ok else (0.0, 0.0), down_m=d, yaw_rad=yaw)
+
+    def _mission(self, nav: NavState) -> ControlSetpoint:
+        item = self.sequencer.current_nav_item()
+        if self.sequencer.speed_override_m_s is not None:
+            self.speed_m_s = self.sequencer.speed_override_m_s
+        if item is None:
+            self._enter(FlightMode.HOLD, "Mission complete")
+            return self._hold(nav)
+        cmd = item.command
+        if cmd == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            self._item_reached()
+            self._enter(FlightMode.RTL, "Mission: return to launch")
+            return self._rtl(nav)
+        if cmd == mavlink.MAV_CMD_NAV_TAKEOFF:  # already airborne: climb to its height where we are
+            self._item_reached()
+            return self._hold(nav)
+        n, e = self._item_ne(item, nav)
+        d_goal = self._item_down(item, nav)
+        if cmd == mavlink.MAV_CMD_NAV_LOITER_UNLIM:
+            return self._fly_to(nav, (n, e), d_goal, stop=True)
+        if self._leg_start is None:
+            self._leg_start = (nav.position_ned_m[0], nav.position_ned_m[1])
+        last = item.seq == self._last_nav_seq()
+        sp = self._fly_to(nav, (n, e), d_goal, stop=last or cmd != mavlink.MAV_CMD_NAV_WAYPOINT or item.param1 > 0)
+        dist = math.hypot(n - nav.position_ned_m[0], e - nav.position_ned_m[1])
+        radius = item.param2 if cmd == mavlink.MAV_CMD_NAV_WAYPOINT and item.param2 > 0 else \
+            self.params.acceptance_radius_m
+        arrived = dist <= radius and abs(nav.position_ned_m[2] - d_goal) <= self.params.acceptance_alt_m
+        if cmd == mavlink.MAV_CMD_NAV_LAND:
+            if arrived or dist <= radius:
+                self._item_reached()
+                self._land_point = (n, e)
+                self._enter(FlightMode.LAND, "Mission: landing")
+            return sp
+        if not arrived:
+            return sp
+        hold_s = item.param1 if cmd in (mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LOITER_TIME) else 0.0
+        if hold_s > 0.0:
+            if self._loiter_until_usec is None:
+                self._loiter_until_usec = nav.time_usec + int(hold_s * 1e6)
+            if nav.time_usec < self._loiter_until_usec:
+                return ControlSetpoint(position_ne_m=(n, e), down_m=d_goal, yaw_rad=sp.yaw_rad)
+        self._item_reached()
+        self._leg_start = (n, e)
+        return sp
+
+    def _rtl(self, nav: NavState) -> ControlSetpoint:
+        home = self.home_ned_m or (0.0, 0.0, 0.0)
+        rtl_down = min(home[2] - self.params.rtl_alt_m, nav.position_ned_m[2])  # never descend to return
+        if self._rtl_phase == "":
+            self._rtl_phase = "climb"
+            self._target_down = nav.position_ned_m[2]
+            self._hold_point = (*nav.position_ned_m[:2], rtl_down, nav.yaw_rad)
+        if self._rtl_phase == "climb":
+            assert self._hold_point is not None
+            n, e, d_goal, yaw = self._hold_point
+            d_sp = self._ramp_down(nav, d_goal, self.params.climb_rate_m_s)
+            if nav.position_ned_m[2] - d_goal < self.params.acceptance_alt_m:
+                self._rtl_phase = "return"
+                self._leg_start = (nav.position_ned_m[0], nav.position_ned_m[1])
+            return ControlSetpoint(position_ne_m=(n, e), down_m=d_sp, yaw_rad=yaw)
+        if self._rtl_phase == "return":
+            assert self._hold_point is not None
+            d_goal = self._hold_point[2]
+            sp = self._fly_to(nav, (home[0], home[1]), d_goal, stop=True)
+            if math.hypot(home[0] - nav.position_ned_m[0], home[1] - nav.position_ned_m[1]) <= \
+                    self.params.acceptance_radius_m:
+                self._land_point = (home[0], home[1])
+                self._enter(FlightMode.LAND, "RTL: landing at home")
+            return sp
+        return self._land(nav)
+
+    def _land(self, nav: NavState) -> ControlSetpoint | None:
+        if self._land_point is None:
+            self._land_point = (nav.position_ned_m[0], nav.position_ned_m[1])
+            self._touchdown_since_usec = None
+        home_d = self.home_ned_m[2] if self.home_ned_m is not None else 0.0
+        height = home_d - nav.position_ned_m[2]
+        p = self.params
+        rate = p.land_slow_speed_m_s if height < p.land_slow_height_m else p.land_speed_m_s
+        # Touchdown: the estimator says landed, or it stopped sinking while asked to descend, near the ground.
+        stopped = abs(nav.velocity_ned_m_s[2]) < 0.15 and height < 1.0
+        if nav.on_ground or stopped:
+            if self._touchdown_since_usec is None:
+                self._touchdown_since_usec = nav.time_usec
+            if (nav.time_usec - self._touchdown_since_usec) * 1e-6 >= p.touchdown_s:
+                self._disarm("Landed: disarmed")
+                return None
+        else:
+            self._touchdown_since_usec = None
+        if self.gps_ok:
+            return ControlSetpoint(position_ne_m=self._land_point, climb_rate_m_s=-rate, yaw_rad=None)
+        return ControlSetpoint(velocity_ne_m_s=(0.0, 0.0), climb_rate_m_s=-rate)
+
+    # --- helpers ----------------------------------------------------------------------------------------------
+    def _fly_to(self, nav: NavState, target: NE, d_goal: float, stop: bool) -> ControlSetpoint:
+        start = self._leg_start or (nav.position_ned_m[0], nav.position_ned_m[1])
+        g = self.params.guidance
+        if g.stop_at_end != stop:
+            g = GuidanceParams(g.lookahead_s, g.min_lookahead_m, g.tube_m, g.decel_m_s2, stop)
+        out = leg_guidance(start, target, (nav.position_ned_m[0], nav.position_ned_m[1]),
+                           (nav.velocity_ned_m_s[0], nav.velocity_ned_m_s[1]), nav.yaw_rad, self.speed_m_s,
+                           min(self.params.max_side_speed_m_s, self.speed_m_s), g)  # fmt: skip
+        d_sp = self._ramp_down(nav, d_goal, self.params.climb_rate_m_s)
+        far = out.distance_to_end_m > self.params.acceptance_radius_m
+        return ControlSetpoint(velocity_ne_m_s=out.velocity_ne_m_s, down_m=d_sp, yaw_rad=out.yaw_rad if far else None)
+
+    def _ramp_down(self, nav: NavState, d_goal: float, rate_m_s: float) -> float:
+        """A height target that moves toward the goal at ``rate_m_s`` (a smooth climb, not a step)."""
+        if self._target_down is None:
+            self._target_down = nav.position_ned_m[2]
+        step = rate_m_s * self._dt_s
+        cur = self._target_down
+        cur = max(cur - step, d_goal) if d_goal < cur else min(cur + step, d_goal)
+        self._target_down = cur
+        return cur
+
+    def _last_nav_seq(self) -> int:
+        """The last item that moves the vehicle: it is flown to a stop, the others are flown through."""
+        return max((it.seq for it in self.mission if it.command in NAV_COMMANDS), default=-1)
+
+    def _item_ne(self, item: MissionItem, nav: NavState) -> NE:
+        if not item.has_position or self.frame is None:
+            return nav.position_ned_m[0], nav.position_ned_m[1]
+        n, e, _ = self.frame.to_ned(GeoPoint(item.lat_deg, item.lon_deg, self.frame.home.alt_msl_m))
+        return n, e
+
+    def _item_height_m(self, item: MissionItem) -> float:
+        """The item's altitude as height above home."""
+        if item.frame in RELATIVE_ALT_FRAMES or self.frame is None:
+            return item.z
+        home_d = self.home_ned_m[2] if self.home_ned_m is not None else 0.0
+        return item.z - (self.frame.home.alt_msl_m - home_d)
+
+    def _item_down(self, item: MissionItem, nav: NavState) -> float:
+        if item.command == mavlink.MAV_CMD_NAV_LAND:
+            return nav.position_ned_m[2]  # fly there at the present height, then descend
+        home_d = self.home_ned_m[2] if self.home_ned_m is not None else 0.0
+        return home_d - self._item_height_m(item)
+
+    def _item_reached(self) -> None:
+        seq = self.sequencer.current_seq
+        self.sequencer.complete_current()
+        self.reached.append(seq)
+        self._loiter_until_usec = None
+
+    def _enter(self, mode: FlightMode, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+        self.mode = mode
+        self._hold_point = None
+        self._target_down = None
+        self._rtl_phase = ""
+        self._touchdown_since_usec = None
+        if mode != FlightMode.LAND:
+            self._land_point = None
+        if mode == FlightMode.MISSION:
+            self._leg_start = None
+        self.say(text, severity)
+
+    def _disarm(self, text: str) -> None:
+        self.armed = False
+        self.mode = FlightMode.STANDBY
+        self._idle_since_usec = None
+        self.say(text)
+
+    def _failsafes(self, gps_ok: bool, imu_failed: bool) -> None:
+        airborne = self.armed and self.nav is not None and not self.nav.on_ground
+        if self.gps_ok and not gps_ok and airborne and self.mode != FlightMode.LAND:
+            self._enter(FlightMode.LAND, "GPS lost: landing", mavlink.MAV_SEVERITY_CRITICAL)
+        if imu_failed and not self.imu_failed and airborne and self.mode != FlightMode.LAND:
+            self._enter(FlightMode.LAND, "IMU data invalid: landing", mavlink.MAV_SEVERITY_EMERGENCY)
+        self.gps_ok = gps_ok
+        self.imu_failed = imu_failed

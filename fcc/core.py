@@ -1,0 +1,106 @@
+"""The flight computer without its links: sensor messages in, actuator commands out, one cycle per HIL_SENSOR.
+
+``FlightComputer`` wires the estimator, the commander (modes), guidance and the inner loops together. It runs on
+simulated time alone (HIL_SENSOR.time_usec) and does no I/O, so a test can close the loop with the plant in one
+process; ``fcc.node`` is the thin module that connects it to the HIL line and to GCSs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fcc.commander import Commander, CommanderParams, FlightMode
+from fcc.control.controller import HeliController
+from fcc.control.setpoint import Actuators
+from fcc.estimation import Estimator
+from fcc.fcc_params import commander_params, estimator_config, make_registry
+from fcc.nav_state import NavState
+from fcc.params import ParamRegistry
+from hil_bridge.contract import ActuatorCommand, GpsFix, SensorSample
+from hil_bridge.lockstep import HilClock
+
+# Minimum collective, everything else centred: what a disarmed (or idling) helicopter's rotor is given.
+IDLE = Actuators(0.0, 0.0, 0.0, -1.0)
+
+
+@dataclass
+class CycleCounters:
+    cycles: int = 0
+    sensor_rejected: int = 0  # HIL_SENSOR refused by the clock or the estimator
+
+
+class FlightComputer:
+    def __init__(self, params: ParamRegistry | None = None) -> None:
+        self.params = params or make_registry()
+        self.clock = HilClock()
+        self.estimator = Estimator(estimator_config(self.params))
+        self.commander = Commander(commander_params(self.params))
+        self.controller = HeliController()
+        self.counters = CycleCounters()
+        self.nav: NavState | None = None
+        self.last_output: Actuators = IDLE
+        self._was_armed = False
+        self._last_cycle_usec: int | None = None
+
+    def apply_params(self) -> None:
+        """Take new parameter values (after PARAM_SET or a file load) into the flight logic."""
+        cp: CommanderParams = commander_params(self.params)
+        self.commander.params = cp
+        self.commander.speed_m_s = cp.cruise_speed_m_s
+        self.estimator.reconfigure(estimator_config(self.params))
+
+    @property
+    def time_usec(self) -> int:
+        return self.clock.time_usec or 0
+
+    def on_gps(self, fix: GpsFix) -> None:
+        self.estimator.on_gps(fix)
+        if self.commander.frame is None and self.estimator.frame is not None:
+            self.commander.frame = self.estimator.frame
+
+    def on_sensor(self, sample: SensorSample) -> ActuatorCommand:
+        """One control cycle; the answer carries the sample's time (lockstep matches on it)."""
+        self.counters.cycles += 1
+        if not self.clock.update(sample.time_usec, reset=sample.reset):
+            self.counters.sensor_rejected += 1
+            return self._answer(sample.time_usec, self.last_output)
+        nav = self.estimator.on_sensor(sample)
+        if nav is None:  # refused: fly on the last good estimate until the failsafe says otherwise
+            self.counters.sensor_rejected += 1
+            nav = self.nav
+        if nav is None:
+            return self._answer(sample.time_usec, IDLE)
+        self.nav = nav
+        cmd = self.commander
+        setpoint = cmd.update(nav, self.estimator.gps_ok(sample.time_usec), self.estimator.imu_failed)
+        if cmd.armed and not self._was_armed:
+            self.controller.reset()
+        self._was_armed = cmd.armed
+        dt = 0.0 if self._last_cycle_usec is None else (sample.time_usec - self._last_cycle_usec) * 1e-6
+        self._last_cycle_usec = sample.time_usec
+        if setpoint is None:
+            out = IDLE
+            self.controller.reset()
+        else:
+            out = self.controller.update(nav, setpoint, dt)
+        self.last_output = out
+        return self._answer(sample.time_usec, out)
+
+    def _answer(self, time_usec: int, out: Actuators) -> ActuatorCommand:
+        return ActuatorCommand(
+            time_usec=time_usec,
+            lateral_cyclic=out.lateral_cyclic,
+            longitudinal_cyclic=out.longitudinal_cyclic,
+            tail_pitch=out.tail_pitch,
+            collective=out.collective,
+            armed=self.commander.armed,
+            lockstep=True,
+        )
+
+    # --- GCS-facing conveniences ------------------------------------------------------------------------------
+    def arm(self) -> int:
+        return self.commander.arm(self.estimator.converged)
+
+    @property
+    def mode(self) -> FlightMode:
+        return self.commander.mode

@@ -1,0 +1,78 @@
+"""The FCC's parameters: one registry a GCS can list and tune, and how the flight logic reads it.
+
+Names follow the PX4/ArduPilot habit of a group prefix (NAV_, MPC_, RTL_, LND_, COM_, FS_, EKF_) and carry their
+unit in the name where it helps, within MAVLink's 16 characters.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+from fcc.commander import CommanderParams
+from fcc.estimation import EstimatorConfig
+from fcc.estimation.inertial_nav import InertialNavGains
+from fcc.guidance import GuidanceParams
+from fcc.params import ParamRegistry, ParamSpec
+
+_C = CommanderParams()
+_G = GuidanceParams()
+_E = EstimatorConfig()
+_N = InertialNavGains()
+
+SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("NAV_SPEED_M_S", _C.cruise_speed_m_s, 0.5, 15.0, "m/s", "cruise speed along mission legs (u_max)"),
+    ParamSpec("NAV_SIDE_M_S", _C.max_side_speed_m_s, 0.5, 15.0, "m/s", "largest side speed (v_max, eq. 17)"),
+    ParamSpec("NAV_ACC_RAD_M", _C.acceptance_radius_m, 0.5, 20.0, "m", "waypoint acceptance radius"),
+    ParamSpec("NAV_ACC_ALT_M", _C.acceptance_alt_m, 0.2, 10.0, "m", "waypoint altitude acceptance"),
+    ParamSpec("NAV_LOOKAHEAD_S", _G.lookahead_s, 0.2, 5.0, "s", "future-position look-ahead T (eq. 12)"),
+    ParamSpec("NAV_TUBE_M", _G.tube_m, 0.2, 20.0, "m", "cross-track tube d_tube (eq. 15)"),
+    ParamSpec("NAV_DECEL_M_S2", _G.decel_m_s2, 0.2, 5.0, "m/s^2", "planned braking before a stop"),
+    ParamSpec("MIS_TAKEOFF_ALT", _C.takeoff_alt_m, 1.0, 100.0, "m", "default take-off height above home"),
+    ParamSpec("MPC_CLIMB_M_S", _C.climb_rate_m_s, 0.2, 5.0, "m/s", "climb rate in take-off and RTL"),
+    ParamSpec("LND_SPEED_M_S", _C.land_speed_m_s, 0.2, 3.0, "m/s", "descent rate when landing"),
+    ParamSpec("LND_SLOW_M_S", _C.land_slow_speed_m_s, 0.1, 2.0, "m/s", "descent rate in the last metres"),
+    ParamSpec("LND_SLOW_ALT_M", _C.land_slow_height_m, 0.5, 10.0, "m", "height where the slow descent starts"),
+    ParamSpec("RTL_ALT_M", _C.rtl_alt_m, 2.0, 120.0, "m", "return altitude above home"),
+    ParamSpec("COM_DISARM_S", _C.disarm_after_idle_s, 2.0, 60.0, "s", "auto-disarm when armed idle on ground"),
+    ParamSpec("FS_GCS_ACT", _C.gcs_failsafe_action, 0, 2, "", "GCS loss: 0 none, 1 RTL, 2 RTL unless mission",
+              integer=True),  # fmt: skip
+    ParamSpec("FS_GCS_TIMEOUT_S", 5.0, 1.0, 60.0, "s", "no GCS HEARTBEAT this long (wall clock): link lost"),
+    ParamSpec("FS_GPS_TIMEOUT_S", _E.gps_timeout_s, 0.2, 10.0, "s", "no valid GPS fix this long: GPS lost"),
+    ParamSpec("EKF_GPS_DELAY_S", _N.gps_delay_s, 0.0, 0.5, "s", "GPS receiver latency"),
+    ParamSpec("EKF_MAG_DECL_DEG", math.degrees(_E.declination_rad), -180.0, 180.0, "deg", "magnetic declination"),
+)
+
+
+def make_registry() -> ParamRegistry:
+    return ParamRegistry(SPECS)
+
+
+def commander_params(r: ParamRegistry) -> CommanderParams:
+    guidance = GuidanceParams(
+        lookahead_s=r.get("NAV_LOOKAHEAD_S"), tube_m=r.get("NAV_TUBE_M"), decel_m_s2=r.get("NAV_DECEL_M_S2"),
+    )  # fmt: skip
+    return CommanderParams(
+        cruise_speed_m_s=r.get("NAV_SPEED_M_S"),
+        max_side_speed_m_s=r.get("NAV_SIDE_M_S"),
+        acceptance_radius_m=r.get("NAV_ACC_RAD_M"),
+        acceptance_alt_m=r.get("NAV_ACC_ALT_M"),
+        takeoff_alt_m=r.get("MIS_TAKEOFF_ALT"),
+        climb_rate_m_s=r.get("MPC_CLIMB_M_S"),
+        land_speed_m_s=r.get("LND_SPEED_M_S"),
+        land_slow_speed_m_s=r.get("LND_SLOW_M_S"),
+        land_slow_height_m=r.get("LND_SLOW_ALT_M"),
+        rtl_alt_m=r.get("RTL_ALT_M"),
+        disarm_after_idle_s=r.get("COM_DISARM_S"),
+        gcs_failsafe_action=int(r.get("FS_GCS_ACT")),
+        guidance=guidance,
+    )
+
+
+def estimator_config(r: ParamRegistry) -> EstimatorConfig:
+    return replace(
+        _E,
+        nav=replace(_N, gps_delay_s=r.get("EKF_GPS_DELAY_S")),
+        declination_rad=math.radians(r.get("EKF_MAG_DECL_DEG")),
+        gps_timeout_s=r.get("FS_GPS_TIMEOUT_S"),
+    )
