@@ -1,0 +1,1 @@
+"""The FCC side of GCS links: the mission protocol, telemetry, commands, parameters."""
