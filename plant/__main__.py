@@ -1,0 +1,5 @@
+import sys
+
+from plant.node import main
+
+sys.exit(main())

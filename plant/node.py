@@ -1,0 +1,188 @@
+"""``ruav-plant``: the world served to FCCs over serial lines (DESIGN.md section 5).
+
+One virtual serial line per vehicle, its FCC end linked at ``DIR/veh<sysid>``. Lockstep (the default): the sensors
+of step k go to every FCC, the plant waits (bounded) for each connected FCC's answer, then integrates to k+1. An FCC
+that has not answered yet is freewheeling: it is sent sensors, time advancing at the wall-clock rate, until it
+answers. ``--realtime`` paces every step by the wall clock and uses the latest actuators that arrived.
+SIGINT/SIGTERM stop it cleanly with a one-line summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from hil_bridge.endpoint import MavEndpoint
+from hil_bridge.lockstep import LockstepServer
+from hil_bridge.serial_line import VirtualSerialLine
+from plant.scenario import Scenario, ScenarioError, default_scenario, load_scenario
+from plant.simulation import Simulation
+from plant.truth_log import TruthLog
+
+PLANT_COMPONENT_ID = mavlink.MAV_COMP_ID_USER1  # the simulator is not an autopilot
+LATE_LOG_EVERY_S = 5.0  # at most one "late" log line per vehicle this often (wall clock)
+
+
+@dataclass(frozen=True, slots=True)
+class PlantOptions:
+    pty_dir: Path
+    lockstep: bool = True
+    rate_hz: float = 250.0
+    baud: int = 921600
+    paced: bool = False
+    seed: int = 0
+    duration_s: float | None = None  # simulated seconds; None runs until stopped
+    answer_timeout_s: float = 0.5
+    truth_log: Path | None = None
+    truth_log_rate_hz: float = 50.0
+
+
+class PlantNode:
+    """Owns the lines, the lockstep server and the simulation; ``run`` loops until stopped."""
+
+    def __init__(self, sim: Simulation, options: PlantOptions) -> None:
+        self.sim = sim
+        self.options = options
+        self.lines: dict[int, VirtualSerialLine] = {}
+        endpoints: dict[int, MavEndpoint] = {}
+        for v in sim.vehicles:
+            line = VirtualSerialLine(baud=options.baud, paced=options.paced, link_path=self.link_path(v.sysid))
+            self.lines[v.sysid] = line
+            endpoints[v.sysid] = MavEndpoint(line.open_owner_end(), v.sysid, PLANT_COMPONENT_ID)
+        self.server = LockstepServer(endpoints, answer_timeout_s=options.answer_timeout_s)
+        self.stop_requested = False
+        self.wall_s = 0.0
+        self._last_late_log: dict[int, float] = {}
+        self.log = TruthLog(options.truth_log, options.truth_log_rate_hz) if options.truth_log else None
+
+    def link_path(self, sysid: int) -> Path:
+        return self.options.pty_dir / f"veh{sysid}"
+
+    def request_stop(self, *_: object) -> None:
+        self.stop_requested = True
+
+    def run(self) -> None:
+        sim, server, opt = self.sim, self.server, self.options
+        end_usec = None if opt.duration_s is None else round(opt.duration_s * 1e6)
+        t0 = time.monotonic()
+        wall_step = sim.dt_s
+        while not self.stop_requested and (end_usec is None or sim.time_usec <= end_usec):
+            lockstep = opt.lockstep and bool(server.connected)
+            if not lockstep:  # real time or freewheeling: step k is due at t0 + k dt
+                delay = t0 + sim.step_count * wall_step - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+            else:
+                t0 = time.monotonic() - sim.step_count * wall_step  # so freewheeling later resumes from now
+            report = server.step(sim.time_usec, sim.outputs(), wait=lockstep)
+            commands = dict(report.answers)
+            if not lockstep:  # the freshest answer that arrived, whatever step it answered
+                for vid, state in server.vehicles.items():
+                    if vid not in commands and state.last_answer is not None:
+                        commands[vid] = state.last_answer
+            for vid in report.late:
+                self._log_late(vid)
+            for vid in report.closed:
+                print(f"ruav-plant: veh{vid}: link closed", file=sys.stderr)
+            if self.log is not None:
+                self.log.record(sim.truth())
+            sim.run_step(commands)
+        self.wall_s = time.monotonic() - t0 if not self.wall_s else self.wall_s
+        self._wall_end = time.monotonic()
+
+    def _log_late(self, vid: int) -> None:
+        now = time.monotonic()
+        if now - self._last_late_log.get(vid, -1e9) >= LATE_LOG_EVERY_S:
+            self._last_late_log[vid] = now
+            s = self.server.vehicles[vid]
+            print(
+                f"ruav-plant: veh{vid} late at t={self.sim.time_s:.3f} s (no answer in {self.options.answer_timeout_s}"
+                f" s; {s.late_steps} late steps so far; holding its last actuators)",
+                file=sys.stderr,
+            )
+
+    def summary(self, wall_s: float) -> str:
+        sim = self.sim
+        rtf = sim.time_s / wall_s if wall_s > 0 else 0.0
+        parts = [f"ruav-plant: {sim.step_count} steps, sim {sim.time_s:.2f} s, wall {wall_s:.2f} s, RTF {rtf:.2f}"]
+        for vid, ep in self.server.endpoints.items():
+            st = ep.stats
+            vs = self.server.vehicles[vid]
+            v = sim.vehicles[sim.index_of[vid]]
+            parts.append(
+                f"veh{vid} rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} gaps {st.seq_gaps} "
+                f"junk {st.junk_bytes}B late {vs.late_steps} stale {vs.stale_answers} fixed {v.fixed_inputs}"
+            )
+        return "; ".join(parts)
+
+    def close(self) -> None:
+        if self.log is not None:
+            self.log.close()
+        for line in self.lines.values():
+            line.close()
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="ruav-plant", description=__doc__.splitlines()[0])
+    p.add_argument("--vehicles", type=int, help="number of vehicles (default: the scenario's, or 1)")
+    p.add_argument("--pty-dir", type=Path, required=True, help="where to link the FCC ends: DIR/veh1 .. DIR/vehN")
+    p.add_argument("--model", choices=["heli"], default="heli", help="the dynamics model (default: heli)")
+    p.add_argument("--scenario", type=Path, help="a scenario TOML file (DESIGN.md section 5)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help="(default)")
+    mode.add_argument("--realtime", dest="lockstep", action="store_false", help="pace steps by the wall clock")
+    p.add_argument("--rate-hz", type=float, default=250.0, help="simulation and HIL_SENSOR rate (default 250)")
+    p.add_argument("--baud", type=int, default=921600)
+    p.add_argument("--paced", action="store_true", help="pace each line at baud/10 bytes per second like RS232")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's, or 0)")
+    p.add_argument("--duration-s", type=float, help="stop after this much simulated time")
+    p.add_argument("--answer-timeout-s", type=float, default=0.5, help="lockstep wait for an FCC (default 0.5)")
+    p.add_argument("--truth-log", type=Path, help="write the truth log here (.npz, or .csv)")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        scenario: Scenario = load_scenario(args.scenario) if args.scenario else default_scenario(args.vehicles or 1)
+    except ScenarioError as exc:
+        print(f"ruav-plant: {exc}", file=sys.stderr)
+        return 2
+    if args.vehicles is not None and args.vehicles != len(scenario.vehicles):
+        print(f"ruav-plant: --vehicles {args.vehicles} but {args.scenario} has {len(scenario.vehicles)}",
+              file=sys.stderr)
+        return 2
+    seed = args.seed if args.seed is not None else scenario.seed
+    sim = Simulation(scenario, rate_hz=args.rate_hz, seed=seed)
+    options = PlantOptions(
+        pty_dir=args.pty_dir, lockstep=args.lockstep, rate_hz=args.rate_hz, baud=args.baud, paced=args.paced,
+        seed=seed, duration_s=args.duration_s, answer_timeout_s=args.answer_timeout_s, truth_log=args.truth_log,
+    )  # fmt: skip
+    try:
+        node = PlantNode(sim, options)
+    except OSError as exc:
+        print(f"ruav-plant: cannot make the lines in {args.pty_dir}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGINT, node.request_stop)
+    signal.signal(signal.SIGTERM, node.request_stop)
+    links = ", ".join(str(node.link_path(v.sysid)) for v in sim.vehicles)
+    print(f"ruav-plant: {len(sim.vehicles)} vehicle(s) at {args.rate_hz:g} Hz, "
+          f"{'lockstep' if args.lockstep else 'real time'}; FCC ends: {links}", flush=True)
+    t0 = time.monotonic()
+    try:
+        node.run()
+    finally:
+        wall = time.monotonic() - t0
+        node.close()
+    print(node.summary(wall), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
