@@ -14,6 +14,7 @@ from fcc.control.controller import HeliController
 from fcc.control.setpoint import Actuators
 from fcc.estimation import Estimator
 from fcc.fcc_params import commander_params, estimator_config, make_registry
+from fcc.mission import MissionItem
 from fcc.nav_state import NavState
 from fcc.params import ParamRegistry
 from hil_bridge.contract import ActuatorCommand, GpsFix, SensorSample
@@ -41,6 +42,8 @@ class FlightComputer:
         self.last_output: Actuators = IDLE
         self._was_armed = False
         self._last_cycle_usec: int | None = None
+        self.last_gps: GpsFix | None = None  # the last fix received, for GPS_RAW_INT
+        self.fence_items: tuple[MissionItem, ...] = ()  # the GCS's fence: known obstacles (issue 6)
 
     def apply_params(self) -> None:
         """Take new parameter values (after PARAM_SET or a file load) into the flight logic."""
@@ -54,6 +57,7 @@ class FlightComputer:
         return self.clock.time_usec or 0
 
     def on_gps(self, fix: GpsFix) -> None:
+        self.last_gps = fix
         self.estimator.on_gps(fix)
         if self.commander.frame is None and self.estimator.frame is not None:
             self.commander.frame = self.estimator.frame
@@ -96,6 +100,9 @@ class FlightComputer:
             armed=self.commander.armed,
             lockstep=True,
         )
+
+    def set_fence(self, items: tuple[MissionItem, ...]) -> None:
+        self.fence_items = items
 
     # --- GCS-facing conveniences ------------------------------------------------------------------------------
     def arm(self) -> int:

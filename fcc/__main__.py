@@ -1,0 +1,5 @@
+import sys
+
+from fcc.node import main
+
+sys.exit(main())

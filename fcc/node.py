@@ -1,0 +1,145 @@
+"""``ruav-fcc``: the flight control computer as a process (DESIGN.md section 5).
+
+It opens the HIL device (a pty end or a real tty) and nothing else of the plant; each HIL_SENSOR is one control
+cycle, answered at once with HIL_ACTUATOR_CONTROLS stamped with the sample's time; HIL_GPS feeds the estimator.
+A HEARTBEAT goes to the plant every wall-clock second. GCS links (``--gcs``, repeatable) get telemetry and are
+served commands, parameters and the mission protocol. SIGINT/SIGTERM stop it with a one-line summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import select
+import signal
+import sys
+import time
+from pathlib import Path
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from fcc.core import FlightComputer
+from fcc.fcc_params import make_registry
+from fcc.gcs_link.server import COMPONENT_ID, GcsServer
+from fcc.params import ParamError
+from hil_bridge.contract import GpsFix, SensorSample
+from hil_bridge.endpoint import MavEndpoint
+from hil_bridge.serial_line import DeviceError, LinkClosed, open_serial_device
+
+DEFAULT_GCS = "udpout:127.0.0.1:14550"  # where QGroundControl listens
+HIL_SILENT_S = 1.0  # no HIL_SENSOR for this long (wall clock): the HIL link is reported unhealthy
+
+
+class FccNode:
+    def __init__(self, fc: FlightComputer, hil: MavEndpoint, gcs: GcsServer) -> None:
+        self.fc = fc
+        self.hil = hil
+        self.gcs = gcs
+        self.stop_requested = False
+        self._last_hil_s = time.monotonic()
+        self._next_heartbeat_s = 0.0
+        self.hil_silences = 0
+
+    def request_stop(self, *_: object) -> None:
+        self.stop_requested = True
+
+    def run(self, duration_s: float | None = None) -> None:
+        fds = [self.hil.fileno(), *self.gcs.filenos()]
+        end = None if duration_s is None else time.monotonic() + duration_s
+        while not self.stop_requested and (end is None or time.monotonic() < end):
+            ready, _, _ = select.select(fds, [], [], 0.02)
+            now = time.monotonic()
+            if self.hil.fileno() in ready:
+                self._hil_messages(now)
+            if len(ready) > (self.hil.fileno() in ready):
+                self.gcs.poll(now)
+            self._housekeeping(now)
+
+    def _hil_messages(self, now: float) -> None:
+        fc = self.fc
+        for m in self.hil.poll():
+            kind = m.get_type()
+            if kind == "HIL_SENSOR":
+                if now - self._last_hil_s > HIL_SILENT_S and fc.nav is not None:
+                    fc.commander.hil_resumed()
+                self._last_hil_s = now
+                self.hil.send_value(fc.on_sensor(SensorSample.from_message(m)))
+            elif kind == "HIL_GPS":
+                fc.on_gps(GpsFix.from_message(m))
+
+    def _housekeeping(self, now: float) -> None:
+        hil_ok = now - self._last_hil_s <= HIL_SILENT_S
+        if self.gcs.hil_ok and not hil_ok:
+            self.hil_silences += 1
+            self.fc.commander.say("HIL link silent: no sensor data", mavlink.MAV_SEVERITY_CRITICAL)
+        self.gcs.hil_ok = hil_ok
+        if now >= self._next_heartbeat_s:
+            self._next_heartbeat_s = now + 1.0
+            self.hil.send(mavlink.MAVLink_heartbeat_message(
+                mavlink.MAV_TYPE_HELICOPTER, mavlink.MAV_AUTOPILOT_GENERIC, 0, 0, mavlink.MAV_STATE_ACTIVE, 3))
+        self.gcs.tick(now)
+
+    def summary(self) -> str:
+        fc, st = self.fc, self.hil.stats
+        est = fc.estimator.counters
+        return (
+            f"ruav-fcc: {fc.counters.cycles} cycles, sim {fc.time_usec * 1e-6:.2f} s, mode {fc.mode.name}, "
+            f"armed {fc.commander.armed}; hil rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} "
+            f"gaps {st.seq_gaps}; rejected imu {est.imu_rejected} gps {est.gps_rejected} time {est.time_rejected}; "
+            f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}"
+        )
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="ruav-fcc", description=__doc__.splitlines()[0])
+    p.add_argument("--hil", required=True, help="the HIL device: DIR/veh1 from ruav-plant, or a real tty")
+    p.add_argument("--baud", type=int, default=921600)
+    p.add_argument("--sysid", type=int, default=1, help="MAVLink system id (default 1)")
+    p.add_argument("--gcs", action="append", metavar="URL",
+                   help=f"a GCS link, repeatable (default {DEFAULT_GCS}); udpout:H:P, udpin:H:P, /dev/tty...:BAUD")
+    p.add_argument("--params", type=Path, help="load parameters from this file, and save changes to it")
+    p.add_argument("--tlog", type=Path, help="record the GCS links' traffic here (mavlogdump reads it)")
+    p.add_argument("--duration-s", type=float, help="stop after this many wall-clock seconds")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    if not 1 <= args.sysid <= 250:
+        print(f"ruav-fcc: --sysid {args.sysid}: must be 1..250", file=sys.stderr)
+        return 2
+    registry = make_registry()
+    if args.params is not None and args.params.exists():
+        try:
+            for warning in registry.load(args.params):
+                print(f"ruav-fcc: {warning}", file=sys.stderr)
+        except ParamError as exc:
+            print(f"ruav-fcc: {exc}", file=sys.stderr)
+            return 2
+    try:
+        line = open_serial_device(args.hil, args.baud)
+    except DeviceError as exc:
+        print(f"ruav-fcc: {exc}", file=sys.stderr)
+        return 2
+    fc = FlightComputer(registry)
+    try:
+        gcs = GcsServer(fc, args.gcs or [DEFAULT_GCS], sysid=args.sysid, tlog_path=args.tlog,
+                        params_path=args.params)  # fmt: skip
+    except (OSError, ValueError) as exc:
+        print(f"ruav-fcc: cannot open a GCS link: {exc}", file=sys.stderr)
+        return 2
+    node = FccNode(fc, MavEndpoint(line, args.sysid, COMPONENT_ID), gcs)
+    signal.signal(signal.SIGINT, node.request_stop)
+    signal.signal(signal.SIGTERM, node.request_stop)
+    try:
+        node.run(args.duration_s)
+    except LinkClosed as exc:
+        print(f"ruav-fcc: HIL link closed ({exc})", file=sys.stderr)
+    finally:
+        gcs.close()
+        line.close()
+    print(node.summary(), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
