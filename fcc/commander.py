@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import IntEnum
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -36,6 +36,7 @@ from fcc.nav_state import NavState
 from hil_bridge.geo import GeoPoint, LocalFrame
 
 NE = tuple[float, float]
+CORNER_MIN_SPEED_M_S = 1.0
 
 
 class FlightMode(IntEnum):
@@ -333,7 +334,9 @@ class Commander:
         if self._leg_start is None:
             self._leg_start = (nav.position_ned_m[0], nav.position_ned_m[1])
         last = item.seq == self._last_nav_seq()
-        sp = self._fly_to(nav, (n, e), d_goal, stop=last or cmd != mavlink.MAV_CMD_NAV_WAYPOINT or item.param1 > 0)
+        stop = last or cmd != mavlink.MAV_CMD_NAV_WAYPOINT or item.param1 > 0
+        end_speed = 0.0 if stop else self._corner_speed(item, (n, e), nav)
+        sp = self._fly_to(nav, (n, e), d_goal, stop=True, end_speed_m_s=end_speed)
         dist = math.hypot(n - nav.position_ned_m[0], e - nav.position_ned_m[1])
         radius = item.param2 if cmd == mavlink.MAV_CMD_NAV_WAYPOINT and item.param2 > 0 else \
             self.params.acceptance_radius_m
@@ -405,11 +408,25 @@ class Commander:
         return ControlSetpoint(velocity_ne_m_s=(0.0, 0.0), climb_rate_m_s=-rate)
 
     # --- helpers ----------------------------------------------------------------------------------------------
-    def _fly_to(self, nav: NavState, target: NE, d_goal: float, stop: bool) -> ControlSetpoint:
+    def _corner_speed(self, item: MissionItem, corner: NE, nav: NavState) -> float:
+        """How fast to pass a waypoint the mission turns at: cruise when straight on, 1 m/s at 90 deg or more."""
+        following = [it for it in self.mission[item.seq + 1:] if it.command in NAV_COMMANDS and it.has_position]
+        start = self._leg_start or (nav.position_ned_m[0], nav.position_ned_m[1])
+        if not following:
+            return 0.0
+        nxt = self._item_ne(following[0], nav)
+        a = math.atan2(corner[1] - start[1], corner[0] - start[0])
+        b = math.atan2(nxt[1] - corner[1], nxt[0] - corner[0])
+        turn = abs(math.remainder(b - a, 2.0 * math.pi))
+        return max(CORNER_MIN_SPEED_M_S, self.speed_m_s * math.cos(min(turn, math.pi / 2)))
+
+    def _fly_to(
+        self, nav: NavState, target: NE, d_goal: float, stop: bool, end_speed_m_s: float = 0.0
+    ) -> ControlSetpoint:
         start = self._leg_start or (nav.position_ned_m[0], nav.position_ned_m[1])
         g = self.params.guidance
-        if g.stop_at_end != stop:
-            g = GuidanceParams(g.lookahead_s, g.min_lookahead_m, g.tube_m, g.decel_m_s2, stop)
+        if g.stop_at_end != stop or g.end_speed_m_s != end_speed_m_s:
+            g = replace(g, stop_at_end=stop, end_speed_m_s=end_speed_m_s)
         out = leg_guidance(start, target, (nav.position_ned_m[0], nav.position_ned_m[1]),
                            (nav.velocity_ned_m_s[0], nav.velocity_ned_m_s[1]), nav.yaw_rad, self.speed_m_s,
                            min(self.params.max_side_speed_m_s, self.speed_m_s), g)  # fmt: skip

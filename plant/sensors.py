@@ -44,7 +44,9 @@ class ImuParams:
     accel_noise_density_m_s2_rthz: float = 0.004  # [ADIS] 2 x 2.0e-3
     accel_bias_random_walk_m_s3_rthz: float = 0.006  # [ADIS] 2 x 3.0e-3
     accel_bias_correlation_time_s: float = 300.0  # [ADIS]
-    accel_bias_initial_sigma_m_s2: float = 0.196  # [ADIS] turn-on bias, 20 mg
+    # [P] what is left after the FCC's accelerometer calibration (PX4 and ArduPilot calibrate offsets on the
+    # ground); the uncalibrated ADIS turn-on bias is 20 mg (0.196 m/s^2), which a complementary filter reads as tilt.
+    accel_bias_initial_sigma_m_s2: float = 0.03
     accel_quantization_m_s2: float = STANDARD_GRAVITY_M_S2 / 4096.0  # [MPU] +-8 g: 0.00239 m/s^2 per LSB
     accel_range_m_s2: float = 8.0 * STANDARD_GRAVITY_M_S2  # [MPU] +-8 g full scale
     gyro_noise_density_rad_s_rthz: float = 2.0 * 35.0 / 3600.0 / 180.0 * math.pi  # [ADIS] 3.39e-4

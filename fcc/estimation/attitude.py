@@ -26,6 +26,12 @@ class AttitudeGains:
     max_bias_rad_s: float = 0.1
     # Specific force far from 1 g (hard manoeuvre or a knock) says little about gravity: weight it down.
     accel_trust_band_m_s2: float = 3.0
+    # At this much of the vehicle's own acceleration the accelerometer no longer corrects roll and pitch at all.
+    manoeuvre_band_m_s2: float = 3.0
+    # For this long after initialisation (on the ground, before arming) the gains are raised, so the gyro biases
+    # are learnt in seconds, not tens of seconds (as PX4's attitude estimators do at start).
+    boost_s: float = 3.0
+    boost_factor: float = 5.0
 
 
 def quat_rotate(q: Quat, v: Vec3) -> Vec3:
@@ -72,19 +78,36 @@ class AttitudeFilter:
         self.gyro_bias_rad_s: Vec3 = (0.0, 0.0, 0.0)
         self.initialized = False
         self.last_rates_rad_s: Vec3 = (0.0, 0.0, 0.0)
+        self._boost_left_s = 0.0
 
     def initialize(self, accel_frd: Vec3, mag_frd: Vec3) -> None:
         self.q = quat_from_accel_mag(accel_frd, mag_frd, self.declination_rad)
         self.gyro_bias_rad_s = (0.0, 0.0, 0.0)
         self.initialized = True
+        self._boost_left_s = self.gains.boost_s
 
     def update(
-        self, gyro_frd: Vec3, accel_frd: Vec3, mag_frd: Vec3 | None, dt_s: float, accel_ned_m_s2: Vec3 = (0.0, 0.0, 0.0)
+        self,
+        gyro_frd: Vec3,
+        accel_frd: Vec3,
+        mag_frd: Vec3 | None,
+        dt_s: float,
+        accel_ned_m_s2: Vec3 = (0.0, 0.0, 0.0),
+        manoeuvre_m_s2: float = 0.0,
     ) -> Quat:
-        """One step. ``accel_ned_m_s2`` is the vehicle's own acceleration (from the navigation filter)."""
+        """One step.
+
+        ``accel_ned_m_s2`` is the vehicle's own acceleration, known independently of this filter (from GPS);
+        ``manoeuvre_m_s2`` how hard it is manoeuvring now (the larger of that and the inertial navigation's own
+        acceleration), which scales the accelerometer's say down.
+        """
         g = self.gains
         q = self.q
         ex = ey = ez = 0.0
+        boost = 1.0
+        if self._boost_left_s > 0.0:
+            self._boost_left_s -= dt_s
+            boost = g.boost_factor
         # Accelerometer: measured specific force against the predicted one, both normalized, in body axes.
         ax, ay, az = accel_frd
         a_norm = math.sqrt(ax * ax + ay * ay + az * az)
@@ -92,11 +115,15 @@ class AttitudeFilter:
             an, ae, ad = accel_ned_m_s2
             px, py, pz = quat_rotate_inverse(q, (an, ae, ad - GRAVITY_M_S2))
             p_norm = math.sqrt(px * px + py * py + pz * pz)
+            # Trust the accelerometer less the harder the vehicle manoeuvres: the acceleration it is told about
+            # comes from GPS, late and smoothed, so in a hard turn the difference is mostly that lag.
+            a_own = max(math.sqrt(an * an + ae * ae + ad * ad), manoeuvre_m_s2)
             trust = max(0.0, 1.0 - abs(a_norm - p_norm) / g.accel_trust_band_m_s2)
+            trust *= max(0.0, 1.0 - a_own / g.manoeuvre_band_m_s2)
             if p_norm > 1e-3 and trust > 0.0:
                 mx_, my_, mz_ = ax / a_norm, ay / a_norm, az / a_norm
                 px, py, pz = px / p_norm, py / p_norm, pz / p_norm
-                k = g.accel_kp_rad_s * trust
+                k = g.accel_kp_rad_s * trust * boost
                 # measured x predicted: the rotation that brings the prediction onto the measurement
                 ex += k * (my_ * pz - mz_ * py)
                 ey += k * (mz_ * px - mx_ * pz)
@@ -106,7 +133,7 @@ class AttitudeFilter:
             mn, me, _ = quat_rotate(q, mag_frd)
             if mn * mn + me * me > 1e-8:
                 heading_err = -math.atan2(me, mn) + self.declination_rad  # field should point to magnetic north
-                dn = g.mag_kp_rad_s * heading_err
+                dn = g.mag_kp_rad_s * boost * heading_err
                 bx, by, bz = quat_rotate_inverse(q, (0.0, 0.0, dn))
                 ex += bx
                 ey += by
@@ -114,9 +141,10 @@ class AttitudeFilter:
         # Bias integrates the correction (limited), rates are corrected.
         bx, by, bz = self.gyro_bias_rad_s
         lim = g.max_bias_rad_s
-        bx = min(max(bx - g.bias_ki_rad_s2 * ex * dt_s, -lim), lim)
-        by = min(max(by - g.bias_ki_rad_s2 * ey * dt_s, -lim), lim)
-        bz = min(max(bz - g.bias_ki_rad_s2 * ez * dt_s, -lim), lim)
+        ki = g.bias_ki_rad_s2 * boost  # ex..ez already carry one boost: the integral gets boost squared
+        bx = min(max(bx - ki * ex * dt_s, -lim), lim)
+        by = min(max(by - ki * ey * dt_s, -lim), lim)
+        bz = min(max(bz - ki * ez * dt_s, -lim), lim)
         self.gyro_bias_rad_s = (bx, by, bz)
         wx = gyro_frd[0] - bx
         wy = gyro_frd[1] - by

@@ -127,9 +127,11 @@ class Estimator:
             self._clean_since_usec = sample.time_usec
             dt = 0.0
         if dt > 0.0:
+            gps_accel = self._gps_accel_ned_m_s2 if self.gps_ok(sample.time_usec) else (0.0, 0.0, 0.0)
+            an, ae, _ = self.nav.accel_ned_m_s2
             self.attitude.update(
                 sample.gyro_frd_rad_s, sample.accel_frd_m_s2, sample.mag_frd_gauss if has_mag else None, dt,
-                self._gps_accel_ned_m_s2 if self.gps_ok(sample.time_usec) else (0.0, 0.0, 0.0),
+                gps_accel, math.hypot(an, ae),
             )  # fmt: skip
             self.nav.predict(sample.time_usec, quat_rotate(self.attitude.q, sample.accel_frd_m_s2), dt)
         if sample.fields_updated & FIELD_ABS_PRESSURE:

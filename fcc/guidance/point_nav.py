@@ -12,8 +12,9 @@ Pure functions over plain floats, horizontal plane, NE metres:
   target (eq. 16-17), returned rotated to NED for the velocity loops; the heading command is psi_vtw, the nose
   along the way.
 
-Near the leg's final waypoint the speed is limited to what a constant deceleration can stop in the distance
-left (sqrt(2 a d)), so the vehicle arrives inside its acceptance radius instead of overshooting it.
+Near the leg's end the speed is limited to what a constant deceleration can bring down to the end speed in the
+distance left (sqrt(v_end^2 + 2 a d)): zero at a stop, a corner speed where the next leg turns, so the vehicle
+arrives inside its acceptance radius and turns without overshooting the next leg.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ class GuidanceParams:
     tube_m: float = 1.55  # d_tube: twice the rotor radius (X-Cell 60: 0.775 m)
     decel_m_s2: float = 1.0  # planned braking for the stop at a leg's end
     stop_at_end: bool = True  # False when the next leg continues without a stop
+    end_speed_m_s: float = 0.0  # with stop_at_end: the speed allowed at the leg's end (a corner taken flying)
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,7 +91,7 @@ def leg_guidance(
     bearing = yaw_rad if at_target else math.atan2(target[1] - pe, target[0] - pn)
     speed_scale = 1.0
     if params.stop_at_end:
-        reachable = math.sqrt(2.0 * params.decel_m_s2 * to_end)
+        reachable = math.sqrt(params.end_speed_m_s**2 + 2.0 * params.decel_m_s2 * to_end)
         speed_scale = min(1.0, reachable / max(max_forward_m_s, 1e-6))
     err = wrap_pi(bearing - yaw_rad)
     u_d = max_forward_m_s * speed_scale * math.cos(err)  # eq. 16

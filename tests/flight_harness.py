@@ -1,0 +1,121 @@
+"""Closing the loop in one process: the plant's Simulation and one FlightComputer per vehicle, no ptys.
+
+Flight cards wait on simulated time, as ArduPilot's autotest does: ``run_until(predicate, timeout_s)`` steps the
+world until the predicate holds or the simulated timeout passes (and says which).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from fcc.core import FlightComputer
+from fcc.mission import MissionItem
+from fcc.nav_state import euler_from_quat
+from hil_bridge.contract import ActuatorCommand, GpsFix, SensorSample
+from hil_bridge.geo import LocalFrame
+from plant.scenario import Scenario
+from plant.simulation import Simulation
+
+REL_INT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+
+
+@dataclass
+class Record:
+    """Per step and vehicle: truth and the FCC's estimate side by side."""
+
+    t_s: list[float] = field(default_factory=list)
+    truth_ned: list[tuple[float, float, float]] = field(default_factory=list)
+    truth_euler: list[tuple[float, float, float]] = field(default_factory=list)
+    est_ned: list[tuple[float, float, float]] = field(default_factory=list)
+    est_euler: list[tuple[float, float, float]] = field(default_factory=list)
+    airborne: list[bool] = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.array(v) for k, v in self.__dict__.items()}
+
+
+class InProcessFlight:
+    def __init__(self, scenario: Scenario, seed: int = 0) -> None:
+        self.sim = Simulation(scenario, seed=seed)
+        self.frame = LocalFrame(scenario.home)  # the plant's NED frame: where scenario coordinates live
+        self.fcs = {v.sysid: FlightComputer() for v in self.sim.vehicles}
+        self.records = {v.sysid: Record() for v in self.sim.vehicles}
+
+    def step(self) -> None:
+        commands: dict[int, ActuatorCommand] = {}
+        for sysid, values in self.sim.outputs().items():
+            fc = self.fcs[sysid]
+            for value in values:
+                if isinstance(value, SensorSample):
+                    commands[sysid] = fc.on_sensor(value)
+                elif isinstance(value, GpsFix):
+                    fc.on_gps(value)
+        self.sim.run_step(commands)
+        for v in self.sim.vehicles:
+            fc, rec = self.fcs[v.sysid], self.records[v.sysid]
+            if fc.nav is None:
+                continue
+            rec.t_s.append(self.sim.time_s)
+            rec.truth_ned.append(v.state.position_ned_m)
+            rec.truth_euler.append(euler_from_quat(v.state.attitude_q))
+            rec.est_ned.append(self.estimate_in_plant_frame(v.sysid))
+            rec.est_euler.append(fc.nav.euler_rad)
+            rec.airborne.append(not v.state.on_ground)
+
+    def estimate_in_plant_frame(self, sysid: int) -> tuple[float, float, float]:
+        """The FCC's position estimate expressed in the plant's frame.
+
+        Horizontally through latitude and longitude (the FCC's origin is its first GPS fix). Vertically the FCC's
+        own down: its heights are barometric, relative to its origin on the ground where it started, which is the
+        plant's ground level too; going through the origin's GPS altitude would add that one fix's vertical error.
+        """
+        fc = self.fcs[sysid]
+        assert fc.nav is not None and fc.estimator.frame is not None
+        geo = fc.estimator.frame.to_geodetic(*fc.nav.position_ned_m)
+        n, e, _ = self.frame.to_ned(geo)
+        return n, e, fc.nav.position_ned_m[2]
+
+    def run_until(self, done: Callable[[], bool], timeout_s: float) -> bool:
+        end = self.sim.time_s + timeout_s
+        while self.sim.time_s < end:
+            self.step()
+            if done():
+                return True
+        return False
+
+    def run_for(self, seconds: float) -> None:
+        end = self.sim.time_s + seconds
+        while self.sim.time_s < end:
+            self.step()
+
+    def truth(self, sysid: int):
+        return self.sim.vehicles[self.sim.index_of[sysid]].state
+
+    def waypoint(self, seq: int, north_m: float, east_m: float, height_m: float,
+                 command: int = mavlink.MAV_CMD_NAV_WAYPOINT) -> MissionItem:  # fmt: skip
+        geo = self.frame.to_geodetic(north_m, east_m, 0.0)
+        return MissionItem(seq, REL_INT, command, param4=math.nan, x=round(geo.lat_deg * 1e7),
+                           y=round(geo.lon_deg * 1e7), z=height_m)  # fmt: skip
+
+    def arm_when_ready(self, sysid: int, timeout_s: float = 20.0) -> None:
+        fc = self.fcs[sysid]
+        ready = self.run_until(lambda: fc.estimator.converged and fc.commander.prearm_failure() is None, timeout_s)
+        assert ready, f"not ready to arm: {fc.commander.prearm_failure() or 'estimator not converged'}"
+        assert fc.arm() == mavlink.MAV_RESULT_ACCEPTED, list(fc.commander.events)
+
+
+def cross_track_m(points_ne: np.ndarray, a: tuple[float, float], b: tuple[float, float]) -> np.ndarray:
+    """Distance of each point from the segment a-b (metres)."""
+    a_, b_ = np.asarray(a, float), np.asarray(b, float)
+    ab = b_ - a_
+    t = np.clip(((points_ne - a_) @ ab) / (ab @ ab), 0.0, 1.0)
+    return np.linalg.norm(points_ne - (a_ + t[:, None] * ab), axis=1)
+
+
+def wrap_deg(x: np.ndarray) -> np.ndarray:
+    return (x + 180.0) % 360.0 - 180.0
