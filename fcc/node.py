@@ -13,6 +13,7 @@ import select
 import signal
 import sys
 import time
+from collections import deque
 from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -20,6 +21,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from fcc.core import FlightComputer
 from fcc.fcc_params import make_registry
 from fcc.gcs_link.server import COMPONENT_ID, GcsServer
+from fcc.gcs_link.signing import LinkSigning, SigningKeyError
 from fcc.params import ParamError
 from hil_bridge.contract import GpsFix, SensorSample
 from hil_bridge.endpoint import MavEndpoint
@@ -38,6 +40,7 @@ class FccNode:
         self._last_hil_s = time.monotonic()
         self._next_heartbeat_s = 0.0
         self.hil_silences = 0
+        self.cycle_times_s: deque[float] = deque(maxlen=100_000)  # control-cycle compute times, for the summary
 
     def request_stop(self, *_: object) -> None:
         self.stop_requested = True
@@ -62,7 +65,10 @@ class FccNode:
                 if now - self._last_hil_s > HIL_SILENT_S and fc.nav is not None:
                     fc.commander.hil_resumed()
                 self._last_hil_s = now
-                self.hil.send_value(fc.on_sensor(SensorSample.from_message(m)))
+                t0 = time.perf_counter()
+                answer = fc.on_sensor(SensorSample.from_message(m))
+                self.cycle_times_s.append(time.perf_counter() - t0)
+                self.hil.send_value(answer)
             elif kind == "HIL_GPS":
                 fc.on_gps(GpsFix.from_message(m))
 
@@ -81,8 +87,13 @@ class FccNode:
     def summary(self) -> str:
         fc, st = self.fc, self.hil.stats
         est = fc.estimator.counters
+        times = sorted(self.cycle_times_s)
+        cycle = ""
+        if times:
+            median_us, p99_us = times[len(times) // 2] * 1e6, times[int(len(times) * 0.99)] * 1e6
+            cycle = f"cycle median {median_us:.0f} us p99 {p99_us:.0f} us; "
         return (
-            f"ruav-fcc: {fc.counters.cycles} cycles, sim {fc.time_usec * 1e-6:.2f} s, mode {fc.mode.name}, "
+            f"ruav-fcc: {fc.counters.cycles} cycles, sim {fc.time_usec * 1e-6:.2f} s, {cycle}mode {fc.mode.name}, "
             f"armed {fc.commander.armed}; hil rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} "
             f"gaps {st.seq_gaps}; rejected imu {est.imu_rejected} gps {est.gps_rejected} time {est.time_rejected}; "
             f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}"
@@ -98,6 +109,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help=f"a GCS link, repeatable (default {DEFAULT_GCS}); udpout:H:P, udpin:H:P, /dev/tty...:BAUD")
     p.add_argument("--params", type=Path, help="load parameters from this file, and save changes to it")
     p.add_argument("--tlog", type=Path, help="record the GCS links' traffic here (mavlogdump reads it)")
+    p.add_argument("--signing-key", type=Path, metavar="FILE",
+                   help="MAVLink 2 signing on every GCS link: 32 raw bytes, 64 hex digits or a passphrase; unsigned "
+                        "messages bar HEARTBEAT/RADIO_STATUS are dropped; timestamps kept in FILE.timestamps")
     p.add_argument("--duration-s", type=float, help="stop after this many wall-clock seconds")
     return p.parse_args(argv)
 
@@ -120,10 +134,20 @@ def main(argv: list[str] | None = None) -> int:
     except DeviceError as exc:
         print(f"ruav-fcc: {exc}", file=sys.stderr)
         return 2
+    signing = None
+    if args.signing_key is not None:
+        try:
+            signing = LinkSigning.from_key_file(args.signing_key)
+        except SigningKeyError as exc:
+            print(f"ruav-fcc: {exc}", file=sys.stderr)
+            line.close()
+            return 2
+        if signing.load_warning:
+            print(f"ruav-fcc: {signing.load_warning}", file=sys.stderr)
     fc = FlightComputer(registry)
     try:
         gcs = GcsServer(fc, args.gcs or [DEFAULT_GCS], sysid=args.sysid, tlog_path=args.tlog,
-                        params_path=args.params)  # fmt: skip
+                        params_path=args.params, signing=signing)  # fmt: skip
     except (OSError, ValueError) as exc:
         print(f"ruav-fcc: cannot open a GCS link: {exc}", file=sys.stderr)
         return 2

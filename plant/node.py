@@ -10,6 +10,8 @@ SIGINT/SIGTERM stop it cleanly with a one-line summary.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import signal
 import sys
 import time
@@ -20,7 +22,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
-from hil_bridge.serial_line import VirtualSerialLine
+from hil_bridge.serial_line import LinkClosed, VirtualSerialLine
 from plant.scenario import Scenario, ScenarioError, default_scenario, load_scenario
 from plant.simulation import Simulation
 from plant.truth_log import TruthLog
@@ -41,6 +43,7 @@ class PlantOptions:
     answer_timeout_s: float = 0.5
     truth_log: Path | None = None
     truth_log_rate_hz: float = 50.0
+    pause_at_s: float | None = None  # hold simulated time at this instant until SIGUSR1
 
 
 class PlantNode:
@@ -57,7 +60,8 @@ class PlantNode:
             endpoints[v.sysid] = MavEndpoint(line.open_owner_end(), v.sysid, PLANT_COMPONENT_ID)
         self.server = LockstepServer(endpoints, answer_timeout_s=options.answer_timeout_s)
         self.stop_requested = False
-        self.wall_s = 0.0
+        self.resume_requested = False
+        self.missed_cycles: dict[int, int] = {}
         self._last_late_log: dict[int, float] = {}
         self.log = TruthLog(options.truth_log, options.truth_log_rate_hz) if options.truth_log else None
 
@@ -70,9 +74,14 @@ class PlantNode:
     def run(self) -> None:
         sim, server, opt = self.sim, self.server, self.options
         end_usec = None if opt.duration_s is None else round(opt.duration_s * 1e6)
+        pause_usec = None if opt.pause_at_s is None else round(opt.pause_at_s * 1e6)
         t0 = time.monotonic()
         wall_step = sim.dt_s
         while not self.stop_requested and (end_usec is None or sim.time_usec <= end_usec):
+            if pause_usec is not None and sim.time_usec >= pause_usec:
+                pause_usec = None
+                self._pause()
+                t0 = time.monotonic() - sim.step_count * wall_step
             lockstep = opt.lockstep and bool(server.connected)
             if not lockstep:  # real time or freewheeling: step k is due at t0 + k dt
                 delay = t0 + sim.step_count * wall_step - time.monotonic()
@@ -81,6 +90,8 @@ class PlantNode:
             else:
                 t0 = time.monotonic() - sim.step_count * wall_step  # so freewheeling later resumes from now
             report = server.step(sim.time_usec, sim.outputs(), wait=lockstep)
+            if not opt.lockstep:
+                self._count_missed(sim.time_usec - sim.step_usec)
             commands = dict(report.answers)
             if not lockstep:  # the freshest answer that arrived, whatever step it answered
                 for vid, state in server.vehicles.items():
@@ -93,8 +104,30 @@ class PlantNode:
             if self.log is not None:
                 self.log.record(sim.truth())
             sim.run_step(commands)
-        self.wall_s = time.monotonic() - t0 if not self.wall_s else self.wall_s
-        self._wall_end = time.monotonic()
+
+    def resume(self, *_: object) -> None:
+        self.resume_requested = True
+
+    def _pause(self) -> None:
+        """Hold simulated time still (a GCS can set the vehicles up meanwhile) until SIGUSR1 or a stop."""
+        print(f"ruav-plant: paused at t={self.sim.time_s:.3f} s; SIGUSR1 resumes", flush=True)
+        while not (self.resume_requested or self.stop_requested):
+            for ep in self.server.endpoints.values():
+                with contextlib.suppress(LinkClosed):
+                    ep.poll(0.0)  # drain what the FCCs send meanwhile (heartbeats)
+            time.sleep(0.01)
+        print(f"ruav-plant: resumed at t={self.sim.time_s:.3f} s", flush=True)
+
+    def _count_missed(self, previous_step_usec: int) -> None:
+        """Real time: a connected FCC whose answer to the previous step was not there by this step missed a cycle."""
+        for vid, state in self.server.vehicles.items():
+            if state.connected and not state.closed and previous_step_usec > 0:
+                last = state.last_answer
+                if last is None or last.time_usec < previous_step_usec:
+                    self.missed_cycles[vid] = self.missed_cycles.get(vid, 0) + 1
+                    if os.environ.get("RUAV_PLANT_DEBUG"):
+                        print(f"ruav-plant: veh{vid} missed the cycle at t={previous_step_usec * 1e-6:.3f} s",
+                              file=sys.stderr)
 
     def _log_late(self, vid: int) -> None:
         now = time.monotonic()
@@ -117,7 +150,8 @@ class PlantNode:
             v = sim.vehicles[sim.index_of[vid]]
             parts.append(
                 f"veh{vid} rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} gaps {st.seq_gaps} "
-                f"junk {st.junk_bytes}B late {vs.late_steps} stale {vs.stale_answers} fixed {v.fixed_inputs}"
+                f"junk {st.junk_bytes}B late {vs.late_steps} fixed {v.fixed_inputs} "
+                + (f"stale {vs.stale_answers}" if self.options.lockstep else f"missed {self.missed_cycles.get(vid, 0)}")
             )
         return "; ".join(parts)
 
@@ -144,6 +178,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--duration-s", type=float, help="stop after this much simulated time")
     p.add_argument("--answer-timeout-s", type=float, default=0.5, help="lockstep wait for an FCC (default 0.5)")
     p.add_argument("--truth-log", type=Path, help="write the truth log here (.npz, or .csv)")
+    p.add_argument("--pause-at-s", type=float, help="hold simulated time at this instant until SIGUSR1 (for a GCS "
+                   "to set up missions at a deterministic instant)")
     return p.parse_args(argv)
 
 
@@ -163,6 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     options = PlantOptions(
         pty_dir=args.pty_dir, lockstep=args.lockstep, rate_hz=args.rate_hz, baud=args.baud, paced=args.paced,
         seed=seed, duration_s=args.duration_s, answer_timeout_s=args.answer_timeout_s, truth_log=args.truth_log,
+        pause_at_s=args.pause_at_s,
     )  # fmt: skip
     try:
         node = PlantNode(sim, options)
@@ -171,6 +208,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     signal.signal(signal.SIGINT, node.request_stop)
     signal.signal(signal.SIGTERM, node.request_stop)
+    signal.signal(signal.SIGUSR1, node.resume)
     links = ", ".join(str(node.link_path(v.sysid)) for v in sim.vehicles)
     print(f"ruav-plant: {len(sim.vehicles)} vehicle(s) at {args.rate_hz:g} Hz, "
           f"{'lockstep' if args.lockstep else 'real time'}; FCC ends: {links}", flush=True)

@@ -1,0 +1,105 @@
+"""Closed-loop bench: one vehicle, ruav-plant and ruav-fcc as separate processes over a pty at 250 Hz.
+
+    python tools/bench_loop.py [--seconds 40] [--realtime-seconds 20]
+
+Prints, for lockstep: the real-time factor (simulated seconds per wall second, from the plant's summary), the FCC's
+control-cycle compute time (median, p99, from its summary), and, measured in the same run, the raw pty lockstep
+round-trip rate (hil_bridge's link demo) as the bound, with the ratio of the loop's step rate to it. Then the same
+vehicle in --realtime: the cycles the FCC missed (its answer to a step not there when the next step was due).
+The vehicle is armed and hovers at 10 m (arm and take-off over MAVLink, as a GCS would).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+from hil_bridge.demo import run_demo  # noqa: E402
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def fly(seconds: float, realtime: bool) -> tuple[str, str]:
+    """Run plant + FCC for ``seconds`` of wall time with the vehicle hovering; the two summary lines."""
+    with tempfile.TemporaryDirectory(prefix="ruav-bench-") as tmp:
+        port = free_udp_port()
+        plant = subprocess.Popen([sys.executable, "-m", "plant", "--pty-dir", tmp, "--vehicles", "1",
+                                  *(["--realtime"] if realtime else [])],
+                                 stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)  # fmt: skip
+        link = Path(tmp) / "veh1"
+        while not link.exists():
+            time.sleep(0.05)
+        fcc = subprocess.Popen([sys.executable, "-m", "fcc", "--hil", str(link), "--gcs", f"udpout:127.0.0.1:{port}"],
+                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)  # fmt: skip
+        gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190,
+                                         dialect="common")  # fmt: skip
+        try:
+            gcs.wait_heartbeat(timeout=20)
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline:  # arm once the estimator has converged
+                gcs.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+                ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=1)
+                if ack is not None and ack.result == 0:
+                    break
+                time.sleep(0.5)
+            gcs.mav.command_long_send(1, 1, 22, 0, 0, 0, 0, 0, 0, 0, 10.0)
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                gcs.recv_match(blocking=True, timeout=0.5)
+        finally:  # the plant first: an FCC stopped first would count as missing cycles
+            plant.send_signal(signal.SIGINT)
+            plant_out = plant.communicate(timeout=20)[0]
+            fcc.send_signal(signal.SIGINT)
+            fcc_out = fcc.communicate(timeout=20)[0]
+            gcs.close()
+    return plant_out.strip().splitlines()[-1], fcc_out.strip().splitlines()[-1]
+
+
+def number(pattern: str, text: str) -> float:
+    m = re.search(pattern, text)
+    return float(m.group(1)) if m else float("nan")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=40.0, help="wall seconds of lockstep flight")
+    parser.add_argument("--realtime-seconds", type=float, default=20.0, help="wall seconds of real-time flight")
+    args = parser.parse_args()
+
+    plant_line, fcc_line = fly(args.seconds, realtime=False)
+    raw, _, _ = run_demo(10_000)
+    rtf = number(r"RTF ([\d.]+)", plant_line)
+    steps_per_s = rtf * 250.0
+    print("lockstep, 1 vehicle, 250 Hz, two processes over a pty:")
+    print(f"  real-time factor {rtf:.2f} (goal >= 5, 10 better)  =  {steps_per_s:,.0f} steps/s")
+    median_us, p99_us = number(r"median (\d+) us", fcc_line), number(r"p99 (\d+) us", fcc_line)
+    print(f"  FCC cycle: median {median_us:.0f} us, p99 {p99_us:.0f} us")
+    print(f"  raw pty lockstep round trips: {raw.round_trips_per_s:,.0f}/s  ->  loop/bound = "
+          f"{steps_per_s / raw.round_trips_per_s:.2f}")
+    print(f"  plant: {plant_line}")
+    print(f"  fcc:   {fcc_line}")
+    plant_line, fcc_line = fly(args.realtime_seconds, realtime=True)
+    missed = number(r"missed (\d+)", plant_line)
+    steps = number(r"(\d+) steps", plant_line)
+    print("real time:")
+    print(f"  missed cycles {missed:.0f} of {steps:.0f} steps")
+    print(f"  plant: {plant_line}")
+
+
+if __name__ == "__main__":
+    main()
