@@ -65,6 +65,8 @@ class FlightComputer:
     def on_sensor(self, sample: SensorSample) -> ActuatorCommand:
         """One control cycle; the answer carries the sample's time (lockstep matches on it)."""
         self.counters.cycles += 1
+        if sample.reset:
+            self._last_cycle_usec = None  # time starts again
         if not self.clock.update(sample.time_usec, reset=sample.reset):
             self.counters.sensor_rejected += 1
             return self._answer(sample.time_usec, self.last_output)

@@ -61,6 +61,7 @@ class PlantNode:
         self.server = LockstepServer(endpoints, answer_timeout_s=options.answer_timeout_s)
         self.stop_requested = False
         self.resume_requested = False
+        self._restarted = False
         self.missed_cycles: dict[int, int] = {}
         self._last_late_log: dict[int, float] = {}
         self.log = TruthLog(options.truth_log, options.truth_log_rate_hz) if options.truth_log else None
@@ -92,6 +93,9 @@ class PlantNode:
             report = server.step(sim.time_usec, sim.outputs(), wait=lockstep)
             if not opt.lockstep:
                 self._count_missed(sim.time_usec - sim.step_usec)
+            elif not self._restarted and len(server.connected) == len(server.endpoints):
+                sim = self._restart()  # every FCC answers: the run proper starts at t = 0, deterministically
+                continue
             commands = dict(report.answers)
             if not lockstep:  # the freshest answer that arrived, whatever step it answered
                 for vid, state in server.vehicles.items():
@@ -104,6 +108,22 @@ class PlantNode:
             if self.log is not None:
                 self.log.record(sim.truth())
             sim.run_step(commands)
+
+    def _restart(self) -> Simulation:
+        """A fresh world from the same scenario and seed, its first samples flagged as a reset.
+
+        Freewheeling before every FCC answered depends on when each process opened its end; restarting once all
+        are there makes a lockstep run depend on the seed alone.
+        """
+        old = self.sim
+        self.sim = Simulation(old.scenario, rate_hz=old.rate_hz, seed=old.seed, model=old.model,
+                              sensor_params=old.sensor_params)  # fmt: skip
+        self.sim.announce_reset = True
+        self._restarted = True
+        if self.log is not None:
+            self.log = TruthLog(self.log.path, self.options.truth_log_rate_hz)
+        print("ruav-plant: every FCC answers: restarted at t=0 in lockstep", flush=True)
+        return self.sim
 
     def resume(self, *_: object) -> None:
         self.resume_requested = True

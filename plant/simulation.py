@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -88,6 +88,7 @@ class Simulation:
             self.vehicles.append(SimVehicle(spec.sysid, state, sensors))
         self.index_of = {v.sysid: i for i, v in enumerate(self.vehicles)}
         self.step_count = 0
+        self.announce_reset = False  # set by whoever restarts a run: the next samples carry HIL_SENSOR's reset bit
         self._every_gps = max(1, round(self.rate_hz / GPS_RATE_HZ))
         self._every_scan = max(1, round(self.rate_hz / SCAN_RATE_HZ))
         self._every_adsb = max(1, round(self.rate_hz / ADSB_RATE_HZ))
@@ -116,7 +117,10 @@ class Simulation:
         out: dict[int, list[HilValue]] = {}
         for i, v in enumerate(self.vehicles):
             sf = self.model.specific_force_frd_m_s2(v.state, v.controls)
-            values: list[HilValue] = [v.sensors.imu_sample(t_us, v.state, sf)]
+            sample = v.sensors.imu_sample(t_us, v.state, sf)
+            if self.announce_reset:
+                sample = replace(sample, reset=True)
+            values: list[HilValue] = [sample]
             fix = v.sensors.gps_fix(t_us, v.state)
             if fix is not None:
                 values.append(fix)
@@ -127,6 +131,7 @@ class Simulation:
             if want_adsb:
                 values.extend(self.world.traffic_for(i, t_s, positions, velocities, self.frame))
             out[v.sysid] = values
+        self.announce_reset = False
         return out
 
     def apply(self, sysid: int, command: ActuatorCommand) -> None:

@@ -60,8 +60,12 @@ def test_sim_time_advances_one_step_per_answer(tmp_path: Path) -> None:
             ep = MavEndpoint(line, 1, mavlink.MAV_COMP_ID_AUTOPILOT1)
             times = fcc_answers(ep, 1500, lambda s: ActuatorCommand(s.time_usec, armed=False))
             assert len(times) >= 1500
-            steps = np.diff(times[1:])  # from our first answer on, lockstep: one step per answer
+            # Freewheeling until we answered; then the plant restarts the run at t = 0 (HIL_SENSOR's reset bit)
+            # and from there on it is lockstep: one step per answer, exactly.
+            restart = times.index(STEP_USEC, 1)
+            steps = np.diff(times[restart:])
             assert set(steps.tolist()) == {STEP_USEC}, f"time advanced by {sorted(set(steps.tolist()))} us"
+            assert len(steps) > 1000
             plant.send_signal(signal.SIGINT)
             out, err = plant.communicate(timeout=20)
     finally:
