@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import signal
 import sys
@@ -44,6 +45,7 @@ class PlantOptions:
     truth_log: Path | None = None
     truth_log_rate_hz: float = 50.0
     pause_at_s: float | None = None  # hold simulated time at this instant until SIGUSR1
+    summary_json: Path | None = None  # the run's clearances, collisions and paths, written on exit
 
 
 class PlantNode:
@@ -175,6 +177,35 @@ class PlantNode:
             )
         return "; ".join(parts)
 
+    def summary_dict(self, wall_s: float) -> dict[str, object]:
+        """The plant's part of DESIGN.md section 5's summary.json (mission completion is the FCCs' to say)."""
+        sim = self.sim
+        clear = sim.clearance.summary().to_dict()
+        by_sysid = {v["sysid"]: v for v in clear["vehicles"]}  # type: ignore[index, union-attr]
+        vehicles = []
+        for v, spec in zip(sim.vehicles, sim.scenario.vehicles, strict=True):
+            c = by_sysid[v.sysid]
+            vehicles.append({
+                "sysid": v.sysid,
+                "collisions": c["collisions"],
+                "min_clearance_m": c["min_clearance_m"],
+                "path_length_m": round(v.path_length_m, 3),
+                "planned_length_m": round(spec.planned_length_m, 3),
+                "flight_time_s": round(v.airborne_s, 3),
+                "link": self.server.endpoints[v.sysid].stats.as_dict(),
+                "late_steps": self.server.vehicles[v.sysid].late_steps,
+                "fixed_inputs": v.fixed_inputs,
+            })
+        return {
+            "scenario": sim.scenario.name,
+            "vehicles": vehicles,
+            "collisions": clear["collisions"],
+            "min_separation_m": clear["min_separation_m"],
+            "sim_time_s": round(sim.time_s, 3),
+            "wall_time_s": round(wall_s, 3),
+            "real_time_factor": round(sim.time_s / wall_s, 3) if wall_s > 0 else None,
+        }
+
     def close(self) -> None:
         if self.log is not None:
             self.log.close()
@@ -198,6 +229,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--duration-s", type=float, help="stop after this much simulated time")
     p.add_argument("--answer-timeout-s", type=float, default=0.5, help="lockstep wait for an FCC (default 0.5)")
     p.add_argument("--truth-log", type=Path, help="write the truth log here (.npz, or .csv)")
+    p.add_argument("--summary-json", type=Path, help="write the run's clearances, collisions and paths here on exit")
     p.add_argument("--pause-at-s", type=float, help="hold simulated time at this instant until SIGUSR1 (for a GCS "
                    "to set up missions at a deterministic instant)")
     return p.parse_args(argv)
@@ -219,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
     options = PlantOptions(
         pty_dir=args.pty_dir, lockstep=args.lockstep, rate_hz=args.rate_hz, baud=args.baud, paced=args.paced,
         seed=seed, duration_s=args.duration_s, answer_timeout_s=args.answer_timeout_s, truth_log=args.truth_log,
-        pause_at_s=args.pause_at_s,
+        pause_at_s=args.pause_at_s, summary_json=args.summary_json,
     )  # fmt: skip
     try:
         node = PlantNode(sim, options)
@@ -238,6 +270,9 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         wall = time.monotonic() - t0
         node.close()
+        if options.summary_json is not None:
+            options.summary_json.parent.mkdir(parents=True, exist_ok=True)
+            options.summary_json.write_text(json.dumps(node.summary_dict(wall), indent=2) + "\n")
     print(node.summary(wall), flush=True)
     return 0
 
