@@ -1,0 +1,1 @@
+"""Scenario runs, benchmarks and figures: the pieces that may import every package."""

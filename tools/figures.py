@@ -1,0 +1,105 @@
+"""The paper's figures from a run: trajectories with the obstacles to scale (its Fig. 7 and 9) and, per vehicle,
+altitude, yaw rate, pitch and roll against time (its Fig. 8 and 10). Drawn from the plant's truth log.
+
+    python -m tools.figures TRUTH.npz SCENARIO.toml OUT_DIR
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only: no display on a CI machine
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from plant.scenario import Scenario, load_scenario  # noqa: E402
+from plant.truth_log import load_truth_log  # noqa: E402
+from plant.world import World  # noqa: E402
+
+
+def euler_deg(truth: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    w, x, y, z = truth["qw"], truth["qx"], truth["qy"], truth["qz"]
+    roll = np.degrees(np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)))
+    pitch = np.degrees(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))
+    yaw = np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+    return roll, pitch, yaw
+
+
+def trajectories(truth: dict[str, np.ndarray], scenario: Scenario, path: Path) -> None:
+    """x east, y north, as the paper draws them; static obstacles as circles, movers as their path and final disc."""
+    fig, ax = plt.subplots(figsize=(7, 7))
+    world = World(scenario)
+    t_end = float(truth["time_s"].max()) if truth["time_s"].size else 0.0
+    for obs in scenario.static_obstacles:
+        n, e = obs.center_ne_m
+        style = {"color": "tab:gray" if obs.known else "tab:brown", "alpha": 0.5}
+        ax.add_patch(plt.Circle((e, n), obs.radius_m, **style))
+    for mover in scenario.moving_obstacles:
+        p = np.array(mover.path_ne_m)
+        ax.plot(p[:, 1], p[:, 0], ":", color="tab:purple", linewidth=1)
+    movers = world.obstacles_at(t_end)
+    for c, r, moving in zip(movers.centers_ne_m, movers.radii_m, movers.moving, strict=True):
+        if moving:
+            ax.add_patch(plt.Circle((c[1], c[0]), r, color="tab:purple", alpha=0.4))
+    for i, spec in enumerate(scenario.vehicles):
+        sel = truth["sysid"] == spec.sysid
+        ax.plot(truth["east_m"][sel], truth["north_m"][sel], label=f"RUAV{spec.sysid}", color=f"C{i}")
+        wps = np.array([spec.start_ne_m, *[w[:2] for w in spec.waypoints_ne_alt_m]])
+        ax.plot(wps[:, 1], wps[:, 0], "--", color=f"C{i}", alpha=0.4, linewidth=1)
+        ax.plot(*spec.start_ne_m[::-1], "o", color=f"C{i}")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x = east (m)")
+    ax.set_ylabel("y = north (m)")
+    ax.set_title(f"{scenario.name}: trajectories (grey known, brown sensed-only, purple moving)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def time_series(truth: dict[str, np.ndarray], scenario: Scenario, path: Path) -> None:
+    roll, pitch, _ = euler_deg(truth)
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    for i, spec in enumerate(scenario.vehicles):
+        sel = truth["sysid"] == spec.sysid
+        t = truth["time_s"][sel]
+        series = (-truth["down_m"][sel], np.degrees(truth["r_rad_s"][sel]), pitch[sel], roll[sel])
+        for ax, y in zip(axes, series, strict=True):
+            ax.plot(t, y, color=f"C{i}", label=f"RUAV{spec.sysid}", linewidth=1)
+    for ax, label in zip(axes, ("altitude (m)", "yaw rate (deg/s)", "pitch (deg)", "roll (deg)"), strict=True):
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best")
+    axes[-1].set_xlabel("time (s)")
+    axes[0].set_title(f"{scenario.name}: altitude, yaw rate, pitch and roll")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def draw(truth_path: Path, scenario: Scenario, out: Path) -> list[Path]:
+    truth = load_truth_log(truth_path)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "trajectories.png", out / "time_series.png"]
+    trajectories(truth, scenario, paths[0])
+    time_series(truth, scenario, paths[1])
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 3:
+        print(__doc__.strip().splitlines()[-1].strip(), file=sys.stderr)
+        return 2
+    for p in draw(Path(args[0]), load_scenario(args[1]), Path(args[2])):
+        print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
