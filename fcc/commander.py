@@ -28,6 +28,7 @@ from enum import IntEnum
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from fcc.avoidance import Avoider, ObstacleSet
 from fcc.control.setpoint import ControlSetpoint
 from fcc.guidance import GuidanceParams, leg_guidance
 from fcc.mission import MissionItem, MissionSequencer
@@ -99,6 +100,9 @@ class Commander:
         self._rtl_phase = ""
         self._land_point: NE | None = None
         self._dt_s = 0.0
+        # Steering behaviours (fcc.avoidance), given by the flight computer: the avoider and the obstacle picture.
+        self.avoider: Avoider | None = None
+        self.picture: ObstacleSet | None = None
 
     @property
     def rtl_phase(self) -> str:
@@ -432,7 +436,16 @@ class Commander:
                            min(self.params.max_side_speed_m_s, self.speed_m_s), g)  # fmt: skip
         d_sp = self._ramp_down(nav, d_goal, self.params.climb_rate_m_s)
         far = out.distance_to_end_m > self.params.acceptance_radius_m
-        return ControlSetpoint(velocity_ne_m_s=out.velocity_ne_m_s, down_m=d_sp, yaw_rad=out.yaw_rad if far else None)
+        velocity, yaw = out.velocity_ne_m_s, (out.yaw_rad if far else None)
+        if self.avoider is not None and self.picture is not None and len(self.picture):
+            avoid = self.avoider.update((nav.position_ned_m[0], nav.position_ned_m[1]),
+                                        (nav.velocity_ned_m_s[0], nav.velocity_ned_m_s[1]), velocity, self.picture,
+                                        nav.time_usec, max_speed_m_s=self.speed_m_s)  # fmt: skip
+            if avoid.active:
+                velocity = avoid.velocity_ne_m_s
+                if math.hypot(*velocity) > 0.5:  # the nose along the avoiding course
+                    yaw = math.atan2(velocity[1], velocity[0])
+        return ControlSetpoint(velocity_ne_m_s=velocity, down_m=d_sp, yaw_rad=yaw)
 
     def _ramp_down(self, nav: NavState, d_goal: float, rate_m_s: float) -> float:
         """A height target that moves toward the goal at ``rate_m_s`` (a smooth climb, not a step)."""
@@ -475,6 +488,8 @@ class Commander:
 
     def _enter(self, mode: FlightMode, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
         self.mode = mode
+        if self.avoider is not None:
+            self.avoider.reset()
         self._hold_point = None
         self._target_down = None
         self._rtl_phase = ""

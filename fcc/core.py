@@ -9,15 +9,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from fcc.avoidance import (
+    KNOWN,
+    SENSED,
+    TRAFFIC,
+    Avoider,
+    ObstacleSet,
+    ScanTracker,
+    TrafficTable,
+    fuse,
+    obstacles_from_fence,
+)
 from fcc.commander import Commander, CommanderParams, FlightMode
 from fcc.control.controller import HeliController
 from fcc.control.setpoint import Actuators
 from fcc.estimation import Estimator
-from fcc.fcc_params import commander_params, estimator_config, make_registry
+from fcc.fcc_params import avoidance_params, commander_params, estimator_config, make_registry
 from fcc.mission import MissionItem
 from fcc.nav_state import NavState
 from fcc.params import ParamRegistry
-from hil_bridge.contract import ActuatorCommand, GpsFix, SensorSample
+from hil_bridge.contract import ActuatorCommand, GpsFix, ObstacleScan, SensorSample, TrafficReport
 from hil_bridge.lockstep import HilClock
 
 # Minimum collective, everything else centred: what a disarmed (or idling) helicopter's rotor is given.
@@ -43,13 +54,22 @@ class FlightComputer:
         self._was_armed = False
         self._last_cycle_usec: int | None = None
         self.last_gps: GpsFix | None = None  # the last fix received, for GPS_RAW_INT
-        self.fence_items: tuple[MissionItem, ...] = ()  # the GCS's fence: known obstacles (issue 6)
+        self.fence_items: tuple[MissionItem, ...] = ()  # the GCS's fence: its exclusion circles are known obstacles
+        # The obstacle picture (docs/avoidance.md): rebuilt when one of its sources changes, not every cycle.
+        self.known = ObstacleSet.empty()
+        self.tracker = ScanTracker()
+        self.traffic = TrafficTable(radius_m=self.params.get("OA_ADSB_RAD_M"))
+        self.commander.avoider = Avoider(avoidance_params(self.params))
+        self.commander.picture = ObstacleSet.empty()
 
     def apply_params(self) -> None:
         """Take new parameter values (after PARAM_SET or a file load) into the flight logic."""
         cp: CommanderParams = commander_params(self.params)
         self.commander.params = cp
         self.commander.speed_m_s = cp.cruise_speed_m_s
+        self.commander.avoider = Avoider(avoidance_params(self.params))
+        self.traffic.radius_m = self.params.get("OA_ADSB_RAD_M")
+        self._rebuild_picture()
         self.estimator.reconfigure(estimator_config(self.params))
 
     @property
@@ -61,6 +81,32 @@ class FlightComputer:
         self.estimator.on_gps(fix)
         if self.commander.frame is None and self.estimator.frame is not None:
             self.commander.frame = self.estimator.frame
+            self.set_fence(self.fence_items)  # a fence that came before the first fix can be placed now
+
+    def on_obstacle_scan(self, scan: ObstacleScan) -> None:
+        """OBSTACLE_DISTANCE: the range scan, placed with the estimate of now (the scan is fresh)."""
+        nav = self.nav
+        if nav is None or not nav.position_valid:
+            return
+        self.tracker.update(scan, (nav.position_ned_m[0], nav.position_ned_m[1]), nav.yaw_rad, nav.time_usec)
+        self._rebuild_picture()
+
+    def on_traffic(self, report: TrafficReport) -> None:
+        """ADSB_VEHICLE: another RUAV or a transponder-equipped mover."""
+        if self.estimator.frame is None or self.nav is None:
+            return
+        self.traffic.update(report, self.estimator.frame, self.nav.time_usec)
+        self._rebuild_picture()
+
+    def _rebuild_picture(self) -> None:
+        now = self.time_usec
+        sources = int(self.params.get("OA_SOURCES"))
+        empty = ObstacleSet.empty()
+        self.commander.picture = fuse(
+            self.known if sources & KNOWN else empty,
+            self.tracker.obstacles(now) if sources & SENSED else empty,
+            self.traffic.obstacles(now) if sources & TRAFFIC else empty,
+        )
 
     def on_sensor(self, sample: SensorSample) -> ActuatorCommand:
         """One control cycle; the answer carries the sample's time (lockstep matches on it)."""
@@ -105,6 +151,9 @@ class FlightComputer:
 
     def set_fence(self, items: tuple[MissionItem, ...]) -> None:
         self.fence_items = items
+        frame = self.estimator.frame
+        self.known = obstacles_from_fence(items, frame) if frame is not None and items else ObstacleSet.empty()
+        self._rebuild_picture()
 
     # --- GCS-facing conveniences ------------------------------------------------------------------------------
     def arm(self) -> int:

@@ -23,7 +23,7 @@ from fcc.fcc_params import make_registry
 from fcc.gcs_link.server import COMPONENT_ID, GcsServer
 from fcc.gcs_link.signing import LinkSigning, SigningKeyError
 from fcc.params import ParamError
-from hil_bridge.contract import GpsFix, SensorSample
+from hil_bridge.contract import GpsFix, ObstacleScan, SensorSample, TrafficReport
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.serial_line import DeviceError, LinkClosed, open_serial_device
 
@@ -71,6 +71,10 @@ class FccNode:
                 self.hil.send_value(answer)
             elif kind == "HIL_GPS":
                 fc.on_gps(GpsFix.from_message(m))
+            elif kind == "OBSTACLE_DISTANCE":
+                fc.on_obstacle_scan(ObstacleScan.from_message(m))
+            elif kind == "ADSB_VEHICLE":
+                fc.on_traffic(TrafficReport.from_message(m))
 
     def _housekeeping(self, now: float) -> None:
         hil_ok = now - self._last_hil_s <= HIL_SILENT_S

@@ -16,7 +16,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from fcc.core import FlightComputer
 from fcc.mission import MissionItem
 from fcc.nav_state import euler_from_quat
-from hil_bridge.contract import ActuatorCommand, GpsFix, SensorSample
+from hil_bridge.contract import ActuatorCommand, GpsFix, ObstacleScan, SensorSample, TrafficReport
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario
 from plant.simulation import Simulation
@@ -55,6 +55,10 @@ class InProcessFlight:
                     commands[sysid] = fc.on_sensor(value)
                 elif isinstance(value, GpsFix):
                     fc.on_gps(value)
+                elif isinstance(value, ObstacleScan):
+                    fc.on_obstacle_scan(value)
+                elif isinstance(value, TrafficReport):
+                    fc.on_traffic(value)
         self.sim.run_step(commands)
         for v in self.sim.vehicles:
             fc, rec = self.fcs[v.sysid], self.records[v.sysid]
@@ -107,6 +111,48 @@ class InProcessFlight:
         ready = self.run_until(lambda: fc.estimator.converged and fc.commander.prearm_failure() is None, timeout_s)
         assert ready, f"not ready to arm: {fc.commander.prearm_failure() or 'estimator not converged'}"
         assert fc.arm() == mavlink.MAV_RESULT_ACCEPTED, list(fc.commander.events)
+
+
+def scenario_mission(f: InProcessFlight, sysid: int) -> tuple[MissionItem, ...]:
+    """What ruav-sim uploads: take-off at the start, the speed, the waypoints, a landing at the last one."""
+    spec = f.sim.scenario.vehicles[f.sim.scenario.vehicle_index(sysid)]
+    n0, e0 = spec.start_ne_m
+    items = [f.waypoint(0, n0, e0, spec.waypoints_ne_alt_m[0][2], mavlink.MAV_CMD_NAV_TAKEOFF),
+             MissionItem(1, mavlink.MAV_FRAME_MISSION, mavlink.MAV_CMD_DO_CHANGE_SPEED, 1.0, spec.speed_m_s, -1.0)]
+    items += [f.waypoint(len(items) + i, n, e, alt) for i, (n, e, alt) in enumerate(spec.waypoints_ne_alt_m)]
+    n1, e1, _ = spec.waypoints_ne_alt_m[-1]
+    items.append(f.waypoint(len(items), n1, e1, 0.0, mavlink.MAV_CMD_NAV_LAND))
+    return tuple(items)
+
+
+def scenario_fence(f: InProcessFlight) -> tuple[MissionItem, ...]:
+    out = []
+    for obs in f.sim.scenario.static_obstacles:
+        if obs.known:
+            geo = f.frame.to_geodetic(obs.center_ne_m[0], obs.center_ne_m[1], 0.0)
+            out.append(MissionItem(len(out), mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+                                   obs.radius_m, x=round(geo.lat_deg * 1e7), y=round(geo.lon_deg * 1e7),
+                                   mission_type=mavlink.MAV_MISSION_TYPE_FENCE))  # fmt: skip
+    return tuple(out)
+
+
+def fly_scenario(scenario: Scenario, avoidance: bool = True, timeout_s: float = 400.0,
+                 start_at_s: float = 6.0) -> InProcessFlight:  # fmt: skip
+    """A scenario as ruav-sim flies it, in one process: every vehicle's mission and fence, armed, and started
+    together at ``start_at_s`` of simulated time (ruav-sim's set-up instant)."""
+    f = InProcessFlight(scenario, seed=scenario.seed)
+    for sysid, fc in f.fcs.items():
+        if not avoidance:
+            fc.params.set("OA_ENABLE", 0)
+            fc.apply_params()
+        f.arm_when_ready(sysid)
+    f.run_until(lambda: f.sim.time_s >= start_at_s, start_at_s)
+    for sysid, fc in f.fcs.items():
+        fc.commander.set_mission(scenario_mission(f, sysid))
+        fc.set_fence(scenario_fence(f))
+        assert fc.commander.start_mission() == mavlink.MAV_RESULT_ACCEPTED
+    f.run_until(lambda: all(not fc.commander.armed for fc in f.fcs.values()), timeout_s)
+    return f
 
 
 def cross_track_m(points_ne: np.ndarray, a: tuple[float, float], b: tuple[float, float]) -> np.ndarray:

@@ -116,9 +116,9 @@ def test_hang_up_is_link_closed_on_both_ends(tmp_path: Path) -> None:
 
 
 def test_injected_hang_up_after_time(tmp_path: Path) -> None:
+    t0 = time.monotonic()  # the hang-up is counted from when the line is made
     with VirtualSerialLine(faults_a_to_b=LineFaults(hang_up_after_s=0.2)) as line:
         peer = open_serial_device(line.peer_path)
-        t0 = time.monotonic()
         with pytest.raises(LinkClosed):
             while time.monotonic() - t0 < 3.0:
                 peer.wait_readable(0.1)
@@ -133,7 +133,7 @@ def test_drop_faults_are_seeded_and_counted() -> None:
         with VirtualSerialLine(faults_a_to_b=faults) as line, line.open_owner_end() as owner:
             with open_serial_device(line.peer_path) as peer:
                 owner.write(bytes(range(256)) * 8)
-                got = read_exactly(peer, 2048, timeout_s=0.5)
+                got = read_exactly(peer, 2048, timeout_s=2.0)  # fewer arrive: it waits it out
                 return got, line.fault_counters[0].bytes_dropped
     a, dropped = run()
     b, _ = run()

@@ -7,9 +7,16 @@ replies to send, each addressed to the partner that caused it.
 
 Upload: MISSION_COUNT -> MISSION_REQUEST_INT(0) ... -> MISSION_ACK. Items must come in order; one out of order is
 dropped and the expected one requested again. A request unanswered for ``TIMEOUT_S`` is repeated, ``MAX_RETRIES``
-times, then the upload is cancelled and the machine returns to idle. Any error ends the upload with the spec's
-result code, and the stored plan is the old one, whole: a new plan replaces it only once it is complete and
-accepted. A second GCS starting an upload (or a download) while one is under way gets MAV_MISSION_DENIED.
+times, then the upload is cancelled and the machine returns to idle. A GCS that sends the previous item again
+(it resends after the devguide's 250 ms item timeout) did not get our request: it is asked again at once, unless
+the duplicate came so soon after our request that it may have crossed it in flight (within three round trips as
+measured on this upload's answered requests, at most ``DUPLICATE_REREQUEST_S``), which would double every request
+after it; such a duplicate does not count as activity, so our own timeout still runs. The last item of a
+finished upload sent again by its uploader means our MISSION_ACK was lost: the ACK is sent again (for
+``TIMEOUT_S * MAX_RETRIES`` after the upload), so a GCS does not report a stored plan as failed. Any error ends
+the upload with the spec's result code, and the stored plan is the old one, whole: a new plan replaces it only
+once it is complete and accepted. A second GCS starting an upload (or a download) while one is under way gets
+MAV_MISSION_DENIED.
 Download: MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT(i) / MISSION_ITEM_INT ... <- MISSION_ACK.
 The legacy MISSION_ITEM / MISSION_REQUEST are accepted and answered in kind (float degrees for latitude and
 longitude). Each stored plan has an id, a CRC-32 of its items (``Plan.opaque_id``); pymavlink 2.4.50's common
@@ -31,6 +38,9 @@ from fcc.mission.items import FENCE, MISSION, RALLY, MissionItem, validate_item,
 
 TIMEOUT_S = 1.5  # the devguide's default
 MAX_RETRIES = 5
+ITEM_TIMEOUT_S = 0.25  # the devguide's timeout for mission items (a GCS resends an item after it)
+DUPLICATE_REREQUEST_S = 0.8 * ITEM_TIMEOUT_S  # a duplicate this long after our request: the request was lost
+MIN_REREQUEST_S = 0.02  # ... or this long, and three measured round trips, on a fast link
 MAX_ITEMS = 1000  # per plan type; documented in docs/fcc.md (the issue asks for at least 500)
 PLAN_TYPES = (MISSION, FENCE, RALLY)
 ALL_TYPES = mavlink.MAV_MISSION_TYPE_ALL
@@ -85,6 +95,9 @@ class Transaction:
     items: list[MissionItem] = field(default_factory=list)
     legacy: bool = False  # the partner speaks MISSION_ITEM / MISSION_REQUEST
     last_activity_s: float = 0.0
+    last_request_s: float = 0.0
+    request_repeated: bool = False  # the pending request went out more than once: its answer is no RTT sample
+    rtt_s: float | None = None  # request -> item round trip, smoothed
     retries: int = 0
 
 
@@ -143,6 +156,7 @@ class MissionProtocol:
         self.counters = ProtocolCounters()
         self.on_plan_changed = on_plan_changed
         self.status_texts: list[str] = []  # for the node to send as STATUSTEXT
+        self._finished: tuple[Partner, int, int, float] | None = None  # last upload: partner, type, count, time
 
     @property
     def state(self) -> State:
@@ -169,29 +183,51 @@ class MissionProtocol:
             self._store(mtype, ())
             self.counters.uploads_accepted += 1
             return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED, mtype)]
-        self.transaction = Transaction(State.RECEIVING, sender, mtype, count=m.count, last_activity_s=now_s)
+        self.transaction = Transaction(State.RECEIVING, sender, mtype, count=m.count, last_activity_s=now_s,
+                                       last_request_s=now_s)  # fmt: skip
         return [self._request(0)]
 
     def _on_item(self, m: mavlink.MAVLink_message, sender: Partner, now_s: float) -> list[Reply]:
         t = self.transaction
+        if t is None and self._finished is not None:
+            partner, mtype, n, at_s = self._finished
+            if (partner == sender and m.mission_type == mtype and m.seq == n - 1
+                    and now_s - at_s <= TIMEOUT_S * MAX_RETRIES):  # fmt: skip
+                return [self._ack(sender, mavlink.MAV_MISSION_ACCEPTED, mtype)]  # our ACK was lost: again
         if t is None or t.state != State.RECEIVING or t.partner != sender:
             return []  # not uploading, or not from the uploader: nothing to do with it (a late duplicate)
         legacy = m.get_type() == "MISSION_ITEM"
         if m.mission_type != t.mission_type or m.seq != t.expected_seq:
             self.counters.out_of_sequence += 1
-            t.last_activity_s = now_s
-            return [self._request(t.expected_seq)] if m.seq > t.expected_seq else []  # older: a duplicate, ignore
+            if m.seq > t.expected_seq:
+                t.last_activity_s = t.last_request_s = now_s
+                t.request_repeated = True
+                return [self._request(t.expected_seq)]
+            # Older: a duplicate. The previous item again, well after our request for this one: that was lost.
+            crossing_s = DUPLICATE_REREQUEST_S if t.rtt_s is None else \
+                min(DUPLICATE_REREQUEST_S, max(MIN_REREQUEST_S, 3.0 * t.rtt_s))  # fmt: skip
+            if (m.mission_type == t.mission_type and m.seq == t.expected_seq - 1
+                    and now_s - t.last_request_s >= crossing_s):  # fmt: skip
+                t.last_activity_s = t.last_request_s = now_s
+                t.request_repeated = True
+                return [self._request(t.expected_seq)]
+            return []
         t.legacy = legacy
         item = item_from_float(m) if legacy else item_from_int(m)
         result = item if isinstance(item, int) else validate_item(item, t.count)
         if result != mavlink.MAV_MISSION_ACCEPTED:
             return [self._fail(result)]
         assert isinstance(item, MissionItem)
+        if not t.request_repeated:  # Karn's rule: only an answer to a request sent once times the round trip
+            sample = max(now_s - t.last_request_s, 0.0)
+            t.rtt_s = sample if t.rtt_s is None else 0.8 * t.rtt_s + 0.2 * sample
+        t.request_repeated = False
         t.items.append(item)
         t.expected_seq += 1
         t.retries = 0
         t.last_activity_s = now_s
         if t.expected_seq < t.count:
+            t.last_request_s = now_s
             return [self._request(t.expected_seq)]
         items = tuple(t.items)
         result, _ = validate_plan(items)
@@ -200,6 +236,7 @@ class MissionProtocol:
         self.transaction = None
         self._store(t.mission_type, items)
         self.counters.uploads_accepted += 1
+        self._finished = (t.partner, t.mission_type, t.count, now_s)
         return [self._ack(t.partner, mavlink.MAV_MISSION_ACCEPTED, t.mission_type)]
 
     def _on_request_list(self, m: mavlink.MAVLink_message, sender: Partner, now_s: float) -> list[Reply]:
@@ -277,7 +314,8 @@ class MissionProtocol:
             self.status_texts.append(f"Mission upload timed out at item {t.expected_seq} of {t.count}")
             return [self._ack(t.partner, mavlink.MAV_MISSION_OPERATION_CANCELLED, t.mission_type)]
         t.retries += 1
-        t.last_activity_s = now_s
+        t.last_activity_s = t.last_request_s = now_s
+        t.request_repeated = True
         return [self._request(t.expected_seq)]
 
     # --- helpers ----------------------------------------------------------------------------------------------
@@ -306,6 +344,7 @@ class MissionProtocol:
     def _store(self, mission_type: int, items: tuple[MissionItem, ...]) -> None:
         plan = Plan(items, plan_id(items))
         self.plans[mission_type] = plan
+        self._finished = None  # a later change: a late duplicate no longer speaks for the stored plan
         if self.on_plan_changed is not None:
             self.on_plan_changed(mission_type, plan)
 

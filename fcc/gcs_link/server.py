@@ -4,6 +4,11 @@ Every link (``udpout:HOST:PORT``, ``udpin:HOST:PORT``, a serial device ``/dev/tt
 vehicle: telemetry goes to all of them, a reply to the link its request came on. Messages addressed to another
 system are ignored. Everything here runs on the wall clock (stream rates, protocol timeouts, GCS loss), as a GCS
 does; the time fields sent are simulated time.
+
+A UDP datagram is parsed on its own: the start of a frame cut off at its end is dropped rather than joined to the
+next datagram (which would swallow a good message after a bad one), and a ``udpin`` link answers only peers that
+sent it at least one valid message, so a stray sender gets no telemetry. With signing on (``signing``), what is
+rejected for its signature is counted apart from other bad data; both sums go out in SYS_STATUS.errors_comm.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from fcc.commander import FlightMode  # noqa: E402
 from fcc.core import FlightComputer  # noqa: E402
 from fcc.gcs_link import telemetry  # noqa: E402
 from fcc.gcs_link.mission_protocol import MissionProtocol, Partner, Plan  # noqa: E402
+from fcc.gcs_link.signing import LinkSigning  # noqa: E402
 from fcc.mission.items import FENCE, MISSION, RALLY  # noqa: E402
 from fcc.params import ParamError  # noqa: E402
 from hil_bridge.geo import GeoPoint  # noqa: E402
@@ -38,16 +44,29 @@ CAPABILITIES = (
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
 )  # fmt: skip
 RETRANSMISSION_WINDOW_S = 3.0  # a COMMAND_LONG with confirmation > 0 this soon after the same one is a repeat
+MAX_DATAGRAMS_PER_POLL = 1000  # bounded: a flood must not starve the control loop
+TLOG_FLUSH_EVERY_S = 1.0
 
 
 class TlogWriter:
-    """A telemetry log as MAVProxy writes it: each frame preceded by its big-endian 64-bit time in microseconds."""
+    """A telemetry log as MAVProxy writes it: each frame preceded by its big-endian 64-bit time in microseconds.
+
+    The two low bits of the time carry the link's index (mod 4), as MAVProxy marks its links; pymavlink's tlog
+    reader hands them back as ``msg._link``.
+    """
 
     def __init__(self, path: Path) -> None:
         self._f = open(path, "ab")  # noqa: SIM115 - kept open for the process's life
+        self._last_flush_s = 0.0
 
-    def write(self, msgbuf: bytes, now_s: float) -> None:
-        self._f.write(struct.pack(">Q", int(now_s * 1e6)) + msgbuf)
+    def write(self, msgbuf: bytes, now_s: float, link: int = 0) -> None:
+        usec = (int(now_s * 1e6) & ~3) | (link & 3)
+        self._f.write(struct.pack(">Q", usec) + msgbuf)
+
+    def maybe_flush(self, now_s: float) -> None:
+        if now_s - self._last_flush_s >= TLOG_FLUSH_EVERY_S:
+            self._last_flush_s = now_s
+            self._f.flush()
 
     def close(self) -> None:
         self._f.close()
@@ -58,6 +77,7 @@ class GcsCounters:
     received: int = 0
     ignored_other_system: int = 0
     bad_data: int = 0
+    signature_rejected: int = 0  # unsigned or badly signed while signing is on (HEARTBEAT, RADIO_STATUS excepted)
     commands: int = 0
     commands_repeated: int = 0
 
@@ -76,10 +96,14 @@ class GcsServer:
     sysid: int = 1
     tlog_path: Path | None = None
     params_path: Path | None = None
+    signing: LinkSigning | None = None
     counters: GcsCounters = field(default_factory=GcsCounters)
 
     def __post_init__(self) -> None:
         self.links = [self._open(url) for url in self.urls]
+        if self.signing is not None:
+            for i, link in enumerate(self.links):
+                self.signing.attach(link, link_id=i)
         self.rates = [telemetry.StreamRates() for _ in self.links]
         self.missions = MissionProtocol(on_plan_changed=self._plan_changed)
         self.tlog = TlogWriter(self.tlog_path) if self.tlog_path is not None else None
@@ -108,6 +132,9 @@ class GcsServer:
         """Handle everything the links hold now."""
         now = time.monotonic() if now_s is None else now_s
         for i, link in enumerate(self.links):
+            if isinstance(link, mavutil.mavudp):
+                self._poll_udp(i, link, now)
+                continue
             for _ in range(1000):  # bounded: a flood must not starve the control loop
                 try:
                     m = link.recv_msg()
@@ -118,14 +145,40 @@ class GcsServer:
                     break
                 self._handle(i, m, now)
 
+    def _poll_udp(self, i: int, link: mavutil.mavudp, now: float) -> None:
+        for _ in range(MAX_DATAGRAMS_PER_POLL):
+            try:
+                data, addr = link.port.recvfrom(mavutil.UDP_MAX_PACKET_LEN)
+            except (BlockingIOError, InterruptedError):
+                return
+            except ConnectionRefusedError:
+                continue  # an ICMP "port unreachable" for an earlier send: the GCS is not listening yet
+            except OSError:
+                self.counters.bad_data += 1
+                return
+            good = False
+            for m in _parse_datagram(link.mav, data):
+                kind = m.get_type()
+                good = good or not (kind == "BAD_DATA" or kind.startswith("UNKNOWN"))
+                self._handle(i, m, now)
+            if good and link.udp_server:  # answer this peer from now on (mavudp.write sends to its clients)
+                link.clients.add(addr)
+                link.clients_last_alive[addr] = time.time()
+
     def _handle(self, link: int, m: mavlink.MAVLink_message, now: float) -> None:
         kind = m.get_type()
-        if kind == "BAD_DATA" or kind.startswith("UNKNOWN"):
+        if kind == "BAD_DATA":
+            if self.signing is not None and getattr(m, "reason", "") == "Invalid signature":
+                self.counters.signature_rejected += 1
+            else:
+                self.counters.bad_data += 1
+            return
+        if kind.startswith("UNKNOWN"):
             self.counters.bad_data += 1
             return
         self.counters.received += 1
         if self.tlog is not None:
-            self.tlog.write(m.get_msgbuf(), time.time())
+            self.tlog.write(m.get_msgbuf(), time.time(), link)
         target = getattr(m, "target_system", 0)
         if target not in (0, self.sysid):
             self.counters.ignored_other_system += 1
@@ -257,7 +310,8 @@ class GcsServer:
         elif mid == M.MAVLINK_MSG_ID_MESSAGE_INTERVAL:
             return M.MAV_RESULT_DENIED
         else:
-            msg = telemetry.build(mid, self.fc, self.hil_ok)
+            msg = telemetry.build(mid, self.fc, self.hil_ok,
+                                  errors_comm=self.counters.bad_data + self.counters.signature_rejected)
         if msg is None:
             return M.MAV_RESULT_UNSUPPORTED if mid not in telemetry.DEFAULT_INTERVALS_S else \
                 M.MAV_RESULT_TEMPORARILY_REJECTED
@@ -308,7 +362,7 @@ class GcsServer:
         except OSError:
             return  # a GCS that went away: UDP has nobody to tell
         if self.tlog is not None:
-            self.tlog.write(msg.get_msgbuf(), time.time())
+            self.tlog.write(msg.get_msgbuf(), time.time(), link)
 
     def _broadcast(self, msg: mavlink.MAVLink_message) -> None:
         for i in range(len(self.links)):
@@ -325,9 +379,10 @@ class GcsServer:
         """Telemetry that is due, events, protocol timeouts and the GCS-loss check."""
         now = time.monotonic() if now_s is None else now_s
         fc = self.fc
+        errors = self.counters.bad_data + self.counters.signature_rejected
         for i, rates in enumerate(self.rates):
             for msg_id in rates.due(now):
-                msg = telemetry.build(msg_id, fc, self.hil_ok)
+                msg = telemetry.build(msg_id, fc, self.hil_ok, errors_comm=errors)
                 if msg is not None:
                     self._send_to(i, msg)
         while fc.commander.events:
@@ -344,6 +399,10 @@ class GcsServer:
                 and now - self._last_gcs_heartbeat_s > timeout):  # fmt: skip
             self._gcs_lost = True
             fc.commander.gcs_lost()
+        if self.signing is not None:
+            self.signing.maybe_save(self.links, now)
+        if self.tlog is not None:
+            self.tlog.maybe_flush(now)
 
     def _plan_changed(self, mission_type: int, plan: Plan) -> None:
         if mission_type == MISSION:
@@ -355,10 +414,28 @@ class GcsServer:
             self.rally = plan
 
     def close(self) -> None:
+        if self.signing is not None:
+            self.signing.save(self.links)
         for link in self.links:
             link.close()
         if self.tlog is not None:
             self.tlog.close()
+
+
+def _parse_datagram(mav: mavlink.MAVLink, data: bytes) -> list[mavlink.MAVLink_message]:
+    """The messages of one datagram; what is left of a frame cut off at its end comes back as BAD_DATA."""
+    out = []
+    m = mav.parse_char(data)
+    while m is not None:
+        out.append(m)
+        m = mav.parse_char(b"")
+    rest = mav.buf_len()
+    if rest > 0:
+        out.append(mavlink.MAVLink_bad_data(bytes(mav.buf[mav.buf_index:]), "Truncated frame"))
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+    return out
 
 
 def _param_name(param_id: bytes | str) -> str:

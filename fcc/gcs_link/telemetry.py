@@ -47,15 +47,17 @@ def heartbeat(fc: FlightComputer) -> mavlink.MAVLink_heartbeat_message:
     return M.MAVLink_heartbeat_message(M.MAV_TYPE_HELICOPTER, M.MAV_AUTOPILOT_GENERIC, base, int(cmd.mode), state, 3)
 
 
-def sys_status(fc: FlightComputer, hil_ok: bool, drop_rate_comm: int = 0) -> mavlink.MAVLink_sys_status_message:
+def sys_status(fc: FlightComputer, hil_ok: bool, drop_rate_comm: int = 0,
+               errors_comm: int = 0) -> mavlink.MAVLink_sys_status_message:  # fmt: skip
     healthy = SENSORS_PRESENT
     if fc.estimator.imu_failed or not hil_ok:
         healthy &= ~(M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL | M.MAV_SYS_STATUS_AHRS)
     if not fc.estimator.gps_ok():
         healthy &= ~M.MAV_SYS_STATUS_SENSOR_GPS
     return M.MAVLink_sys_status_message(
-        SENSORS_PRESENT, SENSORS_PRESENT, healthy, 0, 16800, -1, -1, drop_rate_comm, 0, 0, 0, 0, 0
-    )  # load, battery voltage (mV), current unknown, remaining unknown
+        SENSORS_PRESENT, SENSORS_PRESENT, healthy, 0, 16800, -1, -1, drop_rate_comm, min(errors_comm, 0xFFFF), 0, 0,
+        0, 0,
+    )  # load, battery voltage (mV), current unknown, remaining unknown; errors_comm: bad or rejected GCS frames
 
 
 def attitude(fc: FlightComputer, nav: NavState) -> mavlink.MAVLink_attitude_message:
@@ -216,13 +218,13 @@ class StreamRates:
         return out
 
 
-def build(msg_id: int, fc: FlightComputer, hil_ok: bool = True) -> mavlink.MAVLink_message | None:
+def build(msg_id: int, fc: FlightComputer, hil_ok: bool = True, errors_comm: int = 0) -> mavlink.MAVLink_message | None:
     """The message ``msg_id`` for the current state, or None when it has nothing to say yet."""
     nav = fc.nav
     if msg_id == M.MAVLINK_MSG_ID_HEARTBEAT:
         return heartbeat(fc)
     if msg_id == M.MAVLINK_MSG_ID_SYS_STATUS:
-        return sys_status(fc, hil_ok)
+        return sys_status(fc, hil_ok, errors_comm=errors_comm)
     if msg_id == M.MAVLINK_MSG_ID_GPS_RAW_INT:
         return gps_raw_int(fc)
     if msg_id == M.MAVLINK_MSG_ID_HOME_POSITION:

@@ -1,0 +1,575 @@
+"""The obstacle picture of the FCC: every obstacle it knows of as a circle in the horizontal plane (docs/avoidance.md).
+
+Three sources feed it (DESIGN.md section 4, ODA step 2):
+
+* KNOWN: the fence's circle exclusions (and polygon exclusions, as their circumscribed circle), from the GCS;
+* SENSED: the onboard range scan (OBSTACLE_DISTANCE), its hits clustered into circles and tracked scan to scan
+  for a velocity (``ScanTracker``);
+* TRAFFIC: ADS-B reports of the other RUAVs and of transponder-equipped movers, with their velocity
+  (``TrafficTable``).
+
+``fuse`` merges them, dropping a scan cluster that coincides with a fence circle or a traffic target (the fence is
+the better source for position and size, ADS-B for velocity). An ``ObstacleSet`` is a frozen set of numpy arrays,
+all obstacles at once; its centers hold at ``time_usec`` and movers are extrapolated from there by their velocity
+(``ObstacleSet.at``, or the ``at_usec`` argument of ``fcc.avoidance.steering.detect``), so the picture need only be
+rebuilt when a scan, a report or a fence arrives, not every control cycle.
+
+Units: metres, m/s, radians (clockwise from north), NED horizontal (north, east), microseconds of simulated time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from pymavlink.dialects.v20 import common as mavlink
+
+from fcc.mission.items import MissionItem
+from hil_bridge.contract import ObstacleScan, TrafficReport
+from hil_bridge.geo import GeoPoint, LocalFrame
+
+NE = tuple[float, float]
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+KNOWN = 1  # from the fence
+SENSED = 2  # from the range scan
+TRAFFIC = 4  # from ADS-B
+ALL_SOURCES = KNOWN | SENSED | TRAFFIC
+
+RUAV_RADIUS_M = 0.775  # X-Cell 60 main-rotor radius (DESIGN.md section 3)
+
+
+def _ro(a: ArrayLike, dtype: type, shape_tail: tuple[int, ...] = ()) -> NDArray:
+    out = np.array(a, dtype=dtype)
+    if out.size == 0:
+        out = out.reshape((0, *shape_tail))
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class Obstacle:
+    """One obstacle, as ``ObstacleSet.get`` returns it (and as ``steering.passed`` accepts it)."""
+
+    center_ne_m: NE
+    radius_m: float
+    velocity_ne_m_s: NE = (0.0, 0.0)
+    source: int = KNOWN
+    id: int = 0
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class ObstacleSet:
+    """N obstacles as circles: read-only arrays, centers at ``time_usec``. An empty set is valid.
+
+    ``ids`` identify an obstacle within its source across rebuilds of the picture (fence item seq, scan track id,
+    ICAO address), so the avoider can hold on to the one it is avoiding while indices change.
+    """
+
+    centers_ne_m: FloatArray  # (N, 2)
+    radii_m: FloatArray  # (N,)
+    velocities_ne_m_s: FloatArray  # (N, 2); zero for static ones
+    source: IntArray  # (N,) KNOWN | SENSED | TRAFFIC codes
+    last_seen_usec: IntArray  # (N,)
+    ids: IntArray  # (N,)
+    time_usec: int = 0  # the instant the centers refer to
+    # derived once at construction, for the per-cycle path: complex centers n + i e, velocities and conjugates
+    z: NDArray[np.complex128] = field(init=False, repr=False)
+    vz: NDArray[np.complex128] = field(init=False, repr=False)
+    vconj: NDArray[np.complex128] = field(init=False, repr=False)
+    moving: bool = field(init=False)  # any obstacle with a velocity
+    cache: dict[tuple[float, float], tuple[FloatArray, FloatArray]] = field(init=False, repr=False)  # by steering
+
+    def __post_init__(self) -> None:
+        c, v = self.centers_ne_m, self.velocities_ne_m_s
+        n = int(self.radii_m.shape[0])
+        if c.shape != (n, 2) or v.shape != (n, 2) or self.source.shape != (n,) or self.ids.shape != (n,) or \
+                self.last_seen_usec.shape != (n,):  # fmt: skip
+            raise ValueError(f"inconsistent obstacle arrays for N={n}: centers {c.shape}, velocities {v.shape}")
+        z = c[:, 0] + 1j * c[:, 1]
+        vz = v[:, 0] + 1j * v[:, 1]
+        vc = vz.conj()
+        for a in (z, vz, vc):
+            a.setflags(write=False)
+        object.__setattr__(self, "z", z)
+        object.__setattr__(self, "vz", vz)
+        object.__setattr__(self, "vconj", vc)
+        object.__setattr__(self, "moving", bool(n and np.any(v != 0.0)))
+        object.__setattr__(self, "cache", {})
+
+    @classmethod
+    def build(
+        cls,
+        centers_ne_m: ArrayLike,
+        radii_m: ArrayLike,
+        velocities_ne_m_s: ArrayLike | None = None,
+        source: int | ArrayLike = KNOWN,
+        last_seen_usec: int | ArrayLike = 0,
+        ids: ArrayLike | None = None,
+        time_usec: int = 0,
+    ) -> ObstacleSet:
+        """From anything array-like; scalars broadcast, velocities default to zero and ids to 0..N-1."""
+        r = _ro(radii_m, np.float64).reshape(-1)
+        n = r.shape[0]
+        c = _ro(centers_ne_m, np.float64, (2,)).reshape(n, 2)
+        v = np.zeros((n, 2)) if velocities_ne_m_s is None else np.array(velocities_ne_m_s, dtype=float).reshape(n, 2)
+        src = np.broadcast_to(np.asarray(source, dtype=np.int64), (n,))
+        seen = np.broadcast_to(np.asarray(last_seen_usec, dtype=np.int64), (n,))
+        i = np.arange(n, dtype=np.int64) if ids is None else np.asarray(ids, dtype=np.int64).reshape(n)
+        return cls(c, r, _ro(v, np.float64, (2,)), _ro(src, np.int64), _ro(seen, np.int64), _ro(i, np.int64),
+                   int(time_usec))  # fmt: skip
+
+    @classmethod
+    def empty(cls, time_usec: int = 0) -> ObstacleSet:
+        return cls.build(np.zeros((0, 2)), np.zeros(0), time_usec=time_usec)
+
+    def __len__(self) -> int:
+        return int(self.radii_m.shape[0])
+
+    def get(self, index: int) -> Obstacle:
+        n, e = self.centers_ne_m[index].tolist()
+        vn, ve = self.velocities_ne_m_s[index].tolist()
+        return Obstacle((n, e), float(self.radii_m[index]), (vn, ve), int(self.source[index]), int(self.ids[index]))
+
+    def index_of(self, source: int, ident: int, hint: int = -1) -> int:
+        """The index of the obstacle (source, id), or -1; ``hint``, where it was last, is checked first."""
+        if 0 <= hint < len(self) and self.ids.item(hint) == ident and self.source.item(hint) == source:
+            return hint
+        hit = ((self.ids == ident) & (self.source == source)).nonzero()[0]
+        return int(hit[0]) if hit.size else -1
+
+    def at(self, time_usec: int) -> ObstacleSet:
+        """The same obstacles with the movers extrapolated to ``time_usec`` (self when nothing moves)."""
+        if not self.moving or time_usec == self.time_usec:
+            return self
+        dt = (time_usec - self.time_usec) * 1e-6
+        c = self.centers_ne_m + self.velocities_ne_m_s * dt
+        return ObstacleSet(_ro(c, np.float64, (2,)), self.radii_m, self.velocities_ne_m_s, self.source,
+                           self.last_seen_usec, self.ids, int(time_usec))  # fmt: skip
+
+    def select(self, mask: ArrayLike) -> ObstacleSet:
+        m = np.asarray(mask, dtype=bool)
+        return ObstacleSet(_ro(self.centers_ne_m[m], np.float64, (2,)), _ro(self.radii_m[m], np.float64),
+                           _ro(self.velocities_ne_m_s[m], np.float64, (2,)), _ro(self.source[m], np.int64),
+                           _ro(self.last_seen_usec[m], np.int64), _ro(self.ids[m], np.int64),
+                           self.time_usec)  # fmt: skip
+
+
+def merge(*sets: ObstacleSet) -> ObstacleSet:
+    """All obstacles of ``sets`` in one set, at the latest of their times (movers extrapolated to it)."""
+    sets = tuple(s for s in sets if s is not None)
+    if not sets:
+        return ObstacleSet.empty()
+    t = max(s.time_usec for s in sets)
+    live = [s.at(t) for s in sets if len(s)]
+    if not live:
+        return ObstacleSet.empty(t)
+    if len(live) == 1:
+        return live[0]
+    return ObstacleSet(
+        _ro(np.concatenate([s.centers_ne_m for s in live]), np.float64, (2,)),
+        _ro(np.concatenate([s.radii_m for s in live]), np.float64),
+        _ro(np.concatenate([s.velocities_ne_m_s for s in live]), np.float64, (2,)),
+        _ro(np.concatenate([s.source for s in live]), np.int64),
+        _ro(np.concatenate([s.last_seen_usec for s in live]), np.int64),
+        _ro(np.concatenate([s.ids for s in live]), np.int64),
+        t,
+    )
+
+
+def fuse(
+    known: ObstacleSet | None, sensed: ObstacleSet | None, traffic: ObstacleSet | None, margin_m: float = 1.0
+) -> ObstacleSet:
+    """The merged picture without duplicates.
+
+    A scan cluster whose center lies within a fence circle's radius + ``margin_m`` of its center is the fence
+    obstacle seen by the sensor: dropped (the fence gives position and size exactly). One within a traffic target's
+    radius + ``margin_m`` is that target: dropped (ADS-B gives the velocity), but the target keeps the larger of the
+    two radii (ADS-B carries no size; the scan does).
+    """
+    empty = ObstacleSet.empty()
+    known, sensed, traffic = known or empty, sensed or empty, traffic or empty
+    t = max(known.time_usec, sensed.time_usec, traffic.time_usec)
+    sensed, traffic = sensed.at(t), traffic.at(t)
+    if len(sensed):
+        keep = np.ones(len(sensed), dtype=bool)
+        if len(known):
+            d = np.abs(sensed.z[:, None] - known.z[None, :])  # (S, K)
+            keep &= ~np.any(d < known.radii_m[None, :] + margin_m, axis=1)
+        if len(traffic):
+            d = np.abs(sensed.z[:, None] - traffic.z[None, :])  # (S, T)
+            same = d < traffic.radii_m[None, :] + margin_m
+            if same.any():
+                keep &= ~np.any(same, axis=1)
+                r = np.where(same, sensed.radii_m[:, None], 0.0).max(axis=0)
+                if np.any(r > traffic.radii_m):
+                    traffic = ObstacleSet(traffic.centers_ne_m, _ro(np.maximum(traffic.radii_m, r), np.float64),
+                                          traffic.velocities_ne_m_s, traffic.source, traffic.last_seen_usec,
+                                          traffic.ids, traffic.time_usec)  # fmt: skip
+        if not keep.all():
+            sensed = sensed.select(keep)
+    return merge(known, sensed, traffic)
+
+
+# --- KNOWN: the fence -----------------------------------------------------------------------------------------
+
+FENCE_CIRCLE_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
+FENCE_POLYGON_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+
+
+def obstacles_from_fence(items: Iterable[MissionItem], frame: LocalFrame, polygons: bool = True) -> ObstacleSet:
+    """The fence's exclusion zones as KNOWN obstacles (ids = the item's seq, of the first vertex for a polygon).
+
+    Circle exclusions (MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, param1 radius m, x/y lat/lon degE7) as they are.
+    Polygon exclusions are approximated by the circle around their vertices' centroid through the farthest vertex
+    (conservative: it covers the polygon, and more for a long thin one); ``polygons=False`` ignores them.
+    Inclusion zones bound the flight area, they are not obstacles: not here.
+    """
+    alt = frame.home.alt_msl_m
+    centers: list[NE] = []
+    radii: list[float] = []
+    ids: list[int] = []
+    items = list(items)
+    i = 0
+    while i < len(items):
+        it = items[i]
+        if it.command == FENCE_CIRCLE_EXCLUSION and math.isfinite(it.param1) and it.param1 > 0.0:
+            n, e, _ = frame.to_ned(GeoPoint(it.lat_deg, it.lon_deg, alt))
+            centers.append((n, e))
+            radii.append(float(it.param1))
+            ids.append(it.seq)
+        elif it.command == FENCE_POLYGON_EXCLUSION:
+            count = int(it.param1) if math.isfinite(it.param1) and it.param1 >= 3 else 1
+            run = [v for v in items[i : i + count] if v.command == FENCE_POLYGON_EXCLUSION]
+            if polygons and len(run) >= 3:
+                pts = np.array([frame.to_ned(GeoPoint(v.lat_deg, v.lon_deg, alt))[:2] for v in run])
+                c = pts.mean(axis=0)
+                centers.append((float(c[0]), float(c[1])))
+                radii.append(float(np.max(np.hypot(*(pts - c).T))))
+                ids.append(it.seq)
+            i += max(len(run), 1)
+            continue
+        i += 1
+    return ObstacleSet.build(np.array(centers, dtype=float).reshape(-1, 2), radii, source=KNOWN, ids=ids)
+
+
+# --- SENSED: the range scan -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class ScanParams:
+    """Clustering and tracking of OBSTACLE_DISTANCE hits (defaults for 72 sectors of 5 deg, 10 Hz)."""
+
+    break_angle_deg: float = 15.0  # adaptive breakpoint: a gap seen this close to along the ray is a range jump
+    break_noise_m: float = 0.3  # added to the breakpoint distance (range noise)
+    min_radius_m: float = 0.3
+    max_radius_m: float = 20.0
+    gate_m: float = 2.0  # association gate around a track's predicted center (+ half its radius)
+    alpha: float = 0.5  # alpha-beta filter on a track's center: position gain
+    beta: float = 0.08  # velocity gain
+    radius_gain: float = 0.3  # low-pass of the radius
+    drop_after_s: float = 1.0  # a track not seen for this long is dropped
+    static_speed_m_s: float = 0.4  # a track slower than this is reported static (velocity 0)
+    confirm_hits: int = 3  # scans before a track's velocity is trusted
+
+
+@dataclass(frozen=True, slots=True)
+class Cluster:
+    """One obstacle fitted from a scan: circle center and radius, and the sectors it came from."""
+
+    center_ne_m: NE
+    radius_m: float
+    first_sector: int
+    sectors: int
+    range_m: float  # nearest range
+
+
+_sector_cache: dict[tuple[int, float, float], FloatArray] = {}
+
+
+def _sector_angles(n: int, offset_deg: float, increment_deg: float) -> FloatArray:
+    key = (n, offset_deg, increment_deg)
+    a = _sector_cache.get(key)
+    if a is None:
+        a = np.radians(offset_deg + increment_deg * np.arange(n))
+        a.setflags(write=False)
+        _sector_cache[key] = a
+    return a
+
+
+def cluster_scan(
+    scan: ObstacleScan, position_ne_m: NE, yaw_rad: float, params: ScanParams = ScanParams()
+) -> list[Cluster]:
+    """The scan's hits as circles in NE, vectorized over the sectors (and over the clusters).
+
+    Adjacent sectors with hits form one cluster (wrapping around when the scan covers 360 deg) unless the gap
+    between their points is a range jump: longer than the adaptive breakpoint distance of Borges and Aldon,
+    min(d_i, d_i+1) sin(dtheta) / sin(lambda - dtheta) + noise, i.e. a gap seen within lambda of along the ray.
+
+    A cluster of three sectors or more is fitted with the algebraic (Kasa) least-squares circle through its hits,
+    kept when the angular extent confirms it: a circle at range D of radius r subtends a half angle alpha with
+    sin(alpha) = r / D, and its tangent rays lie between the cluster's end rays and the next ones, which miss.
+    Otherwise (one or two sectors, or a refuted fit) the sensor's view decides: the hits are the near surface, so
+    the center lies behind the nearest point (range d0) by the radius, on the arc's middle bearing, with
+    r = d0 sin(alpha) / (1 - sin(alpha)) and alpha half a sector beyond the end rays. The radius is never less than
+    half the chord between the arc's end points (the center then moves back, keeping the near surface where it was
+    seen), and within [min_radius_m, max_radius_m].
+    """
+    d = np.array(scan.distances_m, dtype=float)
+    n = d.shape[0]
+    hit = d <= scan.max_distance_m  # inf (nothing) and NaN (unknown) are not hits
+    if n == 0 or not np.count_nonzero(hit):
+        return []
+    inc = math.radians(scan.increment_deg)
+    nxt_i = _next_index(n)
+    far = np.where(hit, d, 1e6)  # finite stand-ins, so no inf - inf below
+    nxt = far[nxt_i]
+    gap2 = (far - nxt) ** 2 + (2.0 - 2.0 * math.cos(inc)) * far * nxt  # squared distance between the two points
+    lam = math.radians(params.break_angle_deg)
+    limit = np.minimum(far, nxt) * (math.sin(inc) / math.sin(max(lam - inc, 1e-3))) + params.break_noise_m
+    link = hit & hit[nxt_i] & (gap2 <= limit * limit)  # sector i continues into i + 1
+    if abs(n * scan.increment_deg - 360.0) > 1e-6:
+        link[-1] = False  # not a full circle: the last sector does not wrap onto the first
+    starts = hit.copy()
+    starts[nxt_i] &= ~link
+    if not np.count_nonzero(starts):  # one cluster all around (inside a ring of returns)
+        starts[int(np.argmin(far))] = True
+    s0 = int(starts.argmax())
+    order = np.roll(np.arange(n), -s0)
+    members = order[hit[order]]  # the hit sectors, each cluster contiguous
+    new_cluster = starts[members]
+    first = new_cluster.nonzero()[0]
+    cnt = np.diff(np.append(first, members.shape[0]))
+    last = first + cnt - 1
+    dm = d[members]
+    count = cnt.astype(float)
+    d0 = np.minimum.reduceat(dm, first)
+    half = 0.5 * (count - 1.0) * inc  # angle from the middle bearing to an end sector
+    body = scan.frame == mavlink.MAV_FRAME_BODY_FRD
+    a_m = _sector_angles(n, scan.angle_offset_deg, scan.increment_deg)[members] + (yaw_rad if body else 0.0)
+    xy = dm * np.vstack((np.cos(a_m), np.sin(a_m)))  # (2, M) the hits, NE, relative to the vehicle
+    end_gap = xy[:, last] - xy[:, first]
+    chord = np.hypot(end_gap[0], end_gap[1])
+    mid = a_m[first] + half
+    # Without a fit (fewer than three sectors, or a fit the extent refutes): the near point at d0 and alpha half a
+    # sector beyond the end rays, the center behind the near point by r.
+    top = 0.5 * math.pi - 1e-3
+    s_lo = np.sin(np.minimum(half, top))
+    s_mid = np.sin(np.minimum(half + 0.5 * inc, top))
+    s_hi = np.sin(np.minimum(half + inc, top))
+    r_est = d0 * s_mid / (1.0 - s_mid)
+    c_est = (d0 + r_est) * np.vstack((np.cos(mid), np.sin(mid)))
+    fit = count >= 3
+    if np.count_nonzero(fit):
+        # Algebraic (Kasa) least squares about each cluster's mean point: with centered coordinates the normal
+        # equations of u^2 + v^2 + a u + b v + c = 0 split into a 2 x 2 system for (a, b), solved in closed form.
+        mean = np.add.reduceat(xy, first, axis=1) / count
+        uv = xy - np.repeat(mean, cnt, axis=1)
+        zz = uv[0] * uv[0] + uv[1] * uv[1]
+        sums = np.add.reduceat(np.vstack((uv * uv[0], uv[1] * uv[1], uv * zz, zz)), first, axis=1)
+        suu, suv, svv, suz, svz, sz = sums
+        det = suu * svv - suv * suv
+        ok = fit & (np.abs(det) > 1e-12 * np.maximum(suu * svv, 1e-300))
+        det = np.where(ok, det, 1.0)
+        a = (suv * svz - svv * suz) / det
+        b = (suv * suz - suu * svz) / det
+        c_fit = mean - 0.5 * np.vstack((a, b))
+        r_fit = np.sqrt(np.maximum(0.25 * (a * a + b * b) + sz / count, 0.0))
+        dist = np.hypot(c_fit[0], c_fit[1])
+        # the extent: a circle at range D of radius r subtends a half angle alpha with sin(alpha) = r / D, alpha
+        # between the end rays (half) and the next ones, which miss (half + a sector); a little slack for noise
+        ratio = r_fit / np.maximum(dist, 1e-9)
+        ok &= (dist > d0) & (ratio >= 0.9 * s_lo) & (ratio <= 1.1 * s_hi + 0.02) & (r_fit > 0.0)
+        r_est = np.where(ok, r_fit, r_est)
+        c_est = np.where(ok, c_fit, c_est)
+    radius = np.clip(np.maximum(r_est, 0.5 * chord), params.min_radius_m, params.max_radius_m)
+    grow = radius - r_est  # pushed out to half the chord or the minimum: keep the near surface where it was seen
+    cn = position_ne_m[0] + c_est[0] + grow * np.cos(mid)
+    ce = position_ne_m[1] + c_est[1] + grow * np.sin(mid)
+    return [
+        Cluster((a_, b_), r_, f_, c_, m_)
+        for a_, b_, r_, f_, c_, m_ in zip(cn.tolist(), ce.tolist(), radius.tolist(), members[first].tolist(),
+                                          cnt.tolist(), d0.tolist(), strict=True)  # fmt: skip
+    ]
+
+
+_next_cache: dict[int, IntArray] = {}
+
+
+def _next_index(n: int) -> IntArray:
+    a = _next_cache.get(n)
+    if a is None:
+        a = np.roll(np.arange(n), -1)
+        _next_cache[n] = a
+    return a
+
+
+class ScanTracker:
+    """SENSED obstacles: clusters of the range scans, associated scan to scan, with an alpha-beta velocity."""
+
+    def __init__(self, params: ScanParams = ScanParams()) -> None:
+        self.params = params
+        self._ids = np.zeros(0, dtype=np.int64)
+        self._c = np.zeros((0, 2))
+        self._v = np.zeros((0, 2))
+        self._r = np.zeros(0)
+        self._seen = np.zeros(0, dtype=np.int64)
+        self._hits = np.zeros(0, dtype=np.int64)
+        self._next_id = 1
+        self._time_usec = 0
+        self._cache: ObstacleSet | None = None
+
+    def __len__(self) -> int:
+        return int(self._ids.shape[0])
+
+    def update(self, scan: ObstacleScan, position_ne_m: NE, yaw_rad: float, time_usec: int | None = None) -> None:
+        """One scan, taken at ``time_usec`` (default: the scan's own) from ``position_ne_m`` with ``yaw_rad``."""
+        p = self.params
+        t = int(scan.time_usec if time_usec is None else time_usec)
+        clusters = cluster_scan(scan, position_ne_m, yaw_rad, p)
+        self._cache = None
+        self._time_usec = max(self._time_usec, t)
+        # drop the stale tracks
+        fresh = (t - self._seen) * 1e-6 <= p.drop_after_s
+        if not fresh.all():
+            self._select(fresh)
+        k = len(clusters)
+        meas_c = np.array([c.center_ne_m for c in clusters], dtype=float).reshape(k, 2)
+        meas_r = np.array([c.radius_m for c in clusters], dtype=float)
+        used = np.zeros(k, dtype=bool)
+        nt = self._ids.shape[0]
+        if nt and k:
+            dt = np.maximum((t - self._seen) * 1e-6, 1e-3)  # (T,)
+            pred = self._c + self._v * dt[:, None]
+            dist = np.hypot(*(pred[:, None, :] - meas_c[None, :, :]).transpose(2, 0, 1))  # (T, K)
+            gate = p.gate_m + 0.5 * self._r
+            dist = np.where(dist <= gate[:, None], dist, np.inf)
+            for _ in range(min(nt, k)):  # greedy nearest-neighbour assignment
+                flat = int(np.argmin(dist))
+                i, j = divmod(flat, k)
+                if not math.isfinite(dist[i, j]):
+                    break
+                res = meas_c[j] - pred[i]
+                self._c[i] = pred[i] + p.alpha * res
+                if self._hits[i] >= 1:
+                    self._v[i] = self._v[i] + (p.beta / dt[i]) * res
+                self._r[i] += p.radius_gain * (meas_r[j] - self._r[i])
+                self._seen[i] = t
+                self._hits[i] += 1
+                used[j] = True
+                dist[i, :] = np.inf
+                dist[:, j] = np.inf
+        new = np.flatnonzero(~used)
+        if new.size:
+            m = new.size
+            self._ids = np.r_[self._ids, np.arange(self._next_id, self._next_id + m, dtype=np.int64)]
+            self._next_id += m
+            self._c = np.vstack((self._c, meas_c[new]))
+            self._v = np.vstack((self._v, np.zeros((m, 2))))
+            self._r = np.r_[self._r, meas_r[new]]
+            self._seen = np.r_[self._seen, np.full(m, t, dtype=np.int64)]
+            self._hits = np.r_[self._hits, np.ones(m, dtype=np.int64)]
+
+    def _select(self, keep: NDArray[np.bool_]) -> None:
+        self._ids, self._c, self._v = self._ids[keep], self._c[keep], self._v[keep]
+        self._r, self._seen, self._hits = self._r[keep], self._seen[keep], self._hits[keep]
+
+    def obstacles(self, now_usec: int) -> ObstacleSet:
+        """The tracks seen within ``drop_after_s`` of ``now_usec``, extrapolated to it."""
+        p = self.params
+        fresh = (now_usec - self._seen) * 1e-6 <= p.drop_after_s
+        speed = np.hypot(self._v[:, 0], self._v[:, 1])
+        moving = (speed >= p.static_speed_m_s) & (self._hits >= p.confirm_hits)
+        v = np.where(moving[:, None], self._v, 0.0)
+        c = self._c + v * ((now_usec - self._seen) * 1e-6)[:, None]
+        return ObstacleSet.build(c[fresh], self._r[fresh], v[fresh], SENSED, self._seen[fresh], self._ids[fresh],
+                                 now_usec)  # fmt: skip
+
+
+# --- TRAFFIC: ADS-B -------------------------------------------------------------------------------------------
+
+_ADSB_COORDS = mavlink.ADSB_FLAGS_VALID_COORDS
+_ADSB_MOTION = mavlink.ADSB_FLAGS_VALID_HEADING | mavlink.ADSB_FLAGS_VALID_VELOCITY
+_ADSB_ALT = mavlink.ADSB_FLAGS_VALID_ALTITUDE
+
+
+class TrafficTable:
+    """TRAFFIC obstacles: the latest ADS-B report per ICAO address, extrapolated by its velocity.
+
+    ADS-B carries no size: every target is a circle of ``radius_m`` (default a RUAV's rotor radius; the other RUAVs
+    are the traffic of the paper's scenario 3), or of ``radii_by_icao[icao]`` when given. A target not heard from
+    for ``stale_s`` is dropped. Reports from ``own_icao`` (our own transponder) are ignored, and so are reports
+    without valid coordinates; one without a valid heading or velocity is taken as static. With ``vertical_gate_m``
+    and an own altitude passed to ``obstacles``, targets whose valid altitude differs by more are left out.
+    """
+
+    def __init__(
+        self,
+        own_icao: int | None = None,
+        radius_m: float = RUAV_RADIUS_M,
+        stale_s: float = 3.0,
+        radii_by_icao: dict[int, float] | None = None,
+        vertical_gate_m: float = math.inf,
+    ) -> None:
+        self.own_icao = own_icao
+        self.radius_m = radius_m
+        self.stale_s = stale_s
+        self.radii_by_icao = dict(radii_by_icao or {})
+        self.vertical_gate_m = vertical_gate_m
+        self._row: dict[int, int] = {}
+        self._icao = np.zeros(0, dtype=np.int64)
+        self._c = np.zeros((0, 2))
+        self._v = np.zeros((0, 2))
+        self._r = np.zeros(0)
+        self._alt = np.zeros(0)  # NaN: unknown
+        self._seen = np.zeros(0, dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self._row)
+
+    def update(self, report: TrafficReport, frame: LocalFrame, time_usec: int) -> None:
+        if report.icao_address == self.own_icao or not report.flags & _ADSB_COORDS:
+            return
+        n, e, _ = frame.to_ned(GeoPoint(report.lat_deg, report.lon_deg, frame.home.alt_msl_m))
+        vel = report.velocity_ne_m_s if report.flags & _ADSB_MOTION == _ADSB_MOTION else (0.0, 0.0)
+        alt = report.altitude_msl_m if report.flags & _ADSB_ALT else math.nan
+        # tslc: seconds since the target was last heard by the receiver; the position is that old
+        seen = int(time_usec) - int(max(report.time_since_last_contact_s, 0) * 1_000_000)
+        row = self._row.get(report.icao_address)
+        if row is None:
+            row = len(self._row)
+            self._row[report.icao_address] = row
+            self._icao = np.r_[self._icao, report.icao_address]
+            self._c = np.vstack((self._c, np.zeros((1, 2))))
+            self._v = np.vstack((self._v, np.zeros((1, 2))))
+            self._r = np.r_[self._r, self.radii_by_icao.get(report.icao_address, self.radius_m)]
+            self._alt = np.r_[self._alt, math.nan]
+            self._seen = np.r_[self._seen, 0]
+        self._c[row] = (n, e)
+        self._v[row] = vel
+        self._alt[row] = alt
+        self._seen[row] = seen
+        self._prune(int(time_usec))
+
+    def _prune(self, now_usec: int) -> None:
+        stale = (now_usec - self._seen) * 1e-6 > self.stale_s
+        if stale.any():
+            keep = ~stale
+            self._icao, self._c, self._v = self._icao[keep], self._c[keep], self._v[keep]
+            self._r, self._alt, self._seen = self._r[keep], self._alt[keep], self._seen[keep]
+            self._row = {int(a): i for i, a in enumerate(self._icao.tolist())}
+
+    def obstacles(self, now_usec: int, altitude_msl_m: float | None = None) -> ObstacleSet:
+        """The targets heard within ``stale_s`` of ``now_usec``, each extrapolated to it."""
+        age = (now_usec - self._seen) * 1e-6
+        keep = age <= self.stale_s
+        if altitude_msl_m is not None and math.isfinite(self.vertical_gate_m):
+            far = np.abs(self._alt - altitude_msl_m) > self.vertical_gate_m  # NaN (unknown) compares False: kept
+            keep &= ~far
+        c = self._c + self._v * np.maximum(age, 0.0)[:, None]
+        return ObstacleSet.build(c[keep], self._r[keep], self._v[keep], TRAFFIC, self._seen[keep], self._icao[keep],
+                                 now_usec)  # fmt: skip

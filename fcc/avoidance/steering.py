@@ -1,0 +1,548 @@
+"""Obstacle Detection (ODA) and Obstacle Avoidance (OAA), paper 4.2-4.3 in DESIGN.md section 4's corrected form.
+
+Horizontal plane, NED (north, east) metres; local frames have x along the box's direction and y to its right.
+Positions are complex numbers n + i e inside this module (a rotation is one complex product; i times a direction
+is the direction 90 deg to its right), floats at its interface. Everything that runs over the obstacles is one
+numpy expression over all of them; the chosen obstacle is then worked out in plain Python floats.
+
+* ``detect``: the detection box along the velocity relative to each obstacle (for a static one the vehicle's
+  velocity), l_d = l_dmin + G_s S_l, half width = vehicle radius + safety margin; candidates within l_d + r; drop
+  C_x < 0; E_br = r + half width; keep |C_y| < E_br; x_ip = C_x - sqrt(E_br^2 - C_y^2) (C_x + ... when that is
+  <= 0); the closest x_ip wins. In the relative frame C_x / |v_rel| is OpenSteer's time of closest approach
+  t = -(dp . dv) / |dv|^2 and |C_y| the miss distance there.
+* ``avoidance_velocity``: L_f = s (E_br + s C_y) M_x, M_x = 1 + (l_d - C_x) / l_d, s the side (+1 right, -1 left;
+  with the natural side s = -sign(C_y) this is DESIGN.md's -sign(C_y) (E_br - |C_y|) M_x); B_f = -B_w (l_d - C_x)
+  / l_d along the (relative) velocity; rotated back to NED.
+* ``avoidance_waypoint``: the tangent point from the vehicle to the circle of radius E_br + a margin around the
+  obstacle on the chosen side (for a mover: in the frame moving with it).
+* ``Avoider``: per FCC cycle, the guidance's desired velocity in, the command out (docs/avoidance.md).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+from fcc.avoidance.obstacles import ALL_SOURCES, RUAV_RADIUS_M, Obstacle, ObstacleSet
+
+NE = tuple[float, float]
+RIGHT = 1
+LEFT = -1
+
+
+@dataclass(frozen=True, slots=True)
+class AvoidanceParams:
+    enabled: bool = True
+    sources: int = ALL_SOURCES  # bitmask of the obstacle sources avoided (KNOWN 1, SENSED 2, TRAFFIC 4)
+    l_dmin_m: float = 10.0  # l_dmin of eq. 22
+    look_ahead_s: float = 3.0  # S_l of eq. 22
+    braking_weight_m_s: float = 1.0  # B_w: the speed taken off at contact
+    vehicle_radius_m: float = RUAV_RADIUS_M
+    safety_margin_m: float = 1.0
+    lateral_gain_1_s: float = 0.5  # L_f (m) -> m/s
+    max_avoid_speed_m_s: float = 3.0  # limit of the force's velocity correction
+    max_speed_m_s: float = 5.0  # envelope of the command when the caller gives none
+    waypoint_margin_m: float = 0.5  # the avoidance waypoint's circle: E_br + this
+    release_margin_m: float = 0.3  # passed: the desired path clears E_br by this
+    hover_speed_m_s: float = 0.3  # slower: the box points along the desired direction
+    dead_ahead_m: float = 0.05  # |C_y| below this: dead ahead, pass right
+    head_on_angle_deg: float = 30.0  # a mover within this of our reciprocal course is head-on
+    head_on_fraction: float = 0.5  # head-on with |C_y| < this x E_br: both pass right (rules of the air)
+    moving_speed_m_s: float = 0.1  # an obstacle faster than this is a mover
+
+    @property
+    def half_width_m(self) -> float:
+        return self.vehicle_radius_m + self.safety_margin_m
+
+
+DEFAULT_PARAMS = AvoidanceParams()
+
+
+@dataclass(frozen=True, slots=True)
+class Detection:
+    """One obstacle in the local frame of the detection box (x along ``direction_ne``, y to its right)."""
+
+    index: int  # in the ObstacleSet
+    c_x_m: float
+    c_y_m: float
+    e_br_m: float  # expanded bounding radius: r + half the box width
+    l_d_m: float  # box length
+    x_ip_m: float  # where the box's center line enters the expanded circle
+    direction_ne: NE  # unit x axis of the box in NED: the frame's rotation
+    relative_velocity_ne_m_s: NE  # the vehicle's velocity relative to the obstacle (its own for a static one)
+    center_ne_m: NE  # the obstacle's center now
+    radius_m: float
+    obstacle_velocity_ne_m_s: NE
+    moving: bool
+    side: int  # the side to pass on: RIGHT (+1) or LEFT (-1)
+    t_ca_s: float  # time of closest approach, clamped to [0, the box's length in time]
+    center_at_tca_ne_m: NE  # the obstacle's center then
+    in_box: bool  # a threat by the ODA's tests (always True from detect)
+    source: int
+    id: int
+
+
+@dataclass(frozen=True, slots=True)
+class AvoidanceOutput:
+    velocity_ne_m_s: NE  # the command: the guidance's desired velocity when inactive
+    active: bool = False
+    target_ne_m: NE | None = None  # the avoidance waypoint being flown around the obstacle
+    obstacle_index: int = -1
+    side: int = 0  # RIGHT, LEFT, or 0 (inactive, or braking because both sides are blocked)
+    braking: bool = False
+    detection: Detection | None = None
+
+
+def _maker(cls: type) -> Callable[..., Any]:
+    """A fast constructor of a frozen slots dataclass: positional values in field order, set through the slot
+    descriptors. The generated __init__ of a frozen dataclass costs about 0.3 us a field in CPython 3.11
+    (object.__setattr__ per field), too much for results built every 4 ms cycle; the instances are the same."""
+    setters = tuple(cls.__dict__[f.name].__set__ for f in fields(cls))
+    new = object.__new__
+
+    def make(*values: Any) -> Any:
+        obj = new(cls)
+        for set_, v in zip(setters, values, strict=True):
+            set_(obj, v)
+        return obj
+
+    return make
+
+
+_new_detection = _maker(Detection)
+_new_output = _maker(AvoidanceOutput)
+
+
+# --- ODA --------------------------------------------------------------------------------------------------------
+
+
+def _own_velocity(velocity_ne_m_s: NE, desired: NE | None, p: AvoidanceParams) -> complex:
+    """The velocity the box is laid along: the vehicle's, or when it hovers, hover speed toward the target."""
+    vn, ve = velocity_ne_m_s
+    if math.hypot(vn, ve) >= p.hover_speed_m_s:
+        return complex(vn, ve)
+    if desired is not None:
+        dn, de = desired
+        s = math.hypot(dn, de)
+        if s > 1e-6:
+            return complex(dn, de) * (p.hover_speed_m_s / s)
+    return 0j
+
+
+def _centers(obstacles: ObstacleSet, at_usec: int | None) -> np.ndarray:
+    """The centers (complex) at ``at_usec``: the movers extrapolated from the set's time."""
+    if obstacles.moving and at_usec is not None and at_usec != obstacles.time_usec:
+        return obstacles.z + obstacles.vz * ((at_usec - obstacles.time_usec) * 1e-6)
+    return obstacles.z
+
+
+def _arrays(obstacles: ObstacleSet, p: AvoidanceParams) -> tuple[np.ndarray, np.ndarray]:
+    """E_br = r + half width, and r + l_dmin, per obstacle; cached in the set for these parameters."""
+    key = (p.half_width_m, p.l_dmin_m)
+    got = obstacles.cache.get(key)
+    if got is None:
+        got = (obstacles.radii_m + key[0], obstacles.radii_m + key[1])
+        obstacles.cache[key] = got
+    return got
+
+
+def _detect_core(obstacles: ObstacleSet, p: AvoidanceParams, w: complex, d: np.ndarray, exclude: int) -> int:
+    """The index of the closest threat (ODA steps 1-6) for own velocity w and relative positions d, or -1."""
+    e, r_lmin = _arrays(obstacles, p)
+    if not obstacles.moving:  # one box, along the vehicle's own velocity
+        s = abs(w)
+        if s == 0.0:
+            return -1
+        loc = d * (w.conjugate() / s)  # C_x + i C_y
+        ly = loc.imag
+        mask = loc.real >= 0.0
+        mask &= np.abs(ly) < e
+        mask &= np.abs(d) < r_lmin + p.look_ahead_s * s  # within l_d + r
+        scale = None
+    else:  # a box per obstacle, along the velocity relative to it (for a static one: the vehicle's own)
+        rvc = w.conjugate() - obstacles.vconj  # conj(v_rel)
+        rs = np.abs(rvc)
+        loc = d * rvc  # |v_rel| (C_x + i C_y)
+        ly = loc.imag
+        mask = loc.real >= 0.0
+        mask &= np.abs(ly) < e * rs
+        mask &= np.abs(d) < r_lmin + p.look_ahead_s * rs
+        scale = rs
+    if p.sources != ALL_SOURCES:
+        mask &= (obstacles.source & p.sources) != 0
+    if exclude >= 0:
+        mask[exclude] = False
+    idx = mask.nonzero()[0]
+    if idx.size <= 1:
+        return int(idx[0]) if idx.size else -1
+    cx, cy, ek = loc.real[idx], ly[idx], e[idx]
+    if scale is not None:
+        si = scale[idx]
+        cx, cy = cx / si, cy / si
+    h = np.sqrt(ek * ek - cy * cy)
+    x_ip = np.where(cx - h > 0.0, cx - h, cx + h)  # step 5: where the center line enters the expanded circle
+    return int(idx[int(np.argmin(x_ip))])
+
+
+def _natural_side(cy: float, e_br: float, vo: complex, w: complex, p: AvoidanceParams) -> int:
+    """-sign(C_y); dead ahead, or head-on with a mover and roughly ahead: RIGHT (both vehicles pass right)."""
+    if abs(cy) <= p.dead_ahead_m:
+        return RIGHT
+    so, sw = abs(vo), abs(w)
+    if so > p.moving_speed_m_s and sw > 1e-6 and abs(cy) < p.head_on_fraction * e_br:
+        cos_a = (vo * w.conjugate()).real / (so * sw)
+        if cos_a < -math.cos(math.radians(p.head_on_angle_deg)):
+            return RIGHT
+    return LEFT if cy > 0.0 else RIGHT
+
+
+def _engage(obstacles: ObstacleSet, k: int, zp: complex, w: complex, zk: complex, p: AvoidanceParams) -> Detection:
+    """Obstacle k (center zk now) in the box frame of own velocity w, in plain floats."""
+    vo = obstacles.vz.item(k)
+    r = obstacles.radii_m.item(k)
+    e = r + p.half_width_m
+    d = zk - zp
+    rv = w - vo
+    rs = abs(rv)
+    if rs > 1e-9:
+        u = rv / rs
+    else:  # no relative motion: no box; its frame looks at the obstacle
+        dist = abs(d)
+        u = d / dist if dist > 1e-9 else 1 + 0j
+    loc = d * u.conjugate()
+    cx, cy = loc.real, loc.imag
+    l_d = p.l_dmin_m + p.look_ahead_s * rs
+    h = math.sqrt(max(e * e - cy * cy, 0.0))
+    x_ip = cx - h if cx - h > 0.0 else cx + h
+    t_ca = min(max(cx / rs, 0.0), l_d / rs) if rs > 1e-9 else 0.0  # OpenSteer: -(dp . dv) / |dv|^2
+    at_tca = zk + vo * t_ca
+    in_box = rs > 1e-9 and cx >= 0.0 and abs(cy) < e and abs(d) < l_d + r
+    return _new_detection(k, cx, cy, e, l_d, x_ip, (u.real, u.imag), (rv.real, rv.imag), (zk.real, zk.imag), r,
+                          (vo.real, vo.imag), abs(vo) > p.moving_speed_m_s, _natural_side(cy, e, vo, w, p), t_ca,
+                          (at_tca.real, at_tca.imag), in_box, obstacles.source.item(k), obstacles.ids.item(k))
+
+
+def detect(
+    position_ne_m: NE,
+    velocity_ne_m_s: NE,
+    obstacles: ObstacleSet,
+    params: AvoidanceParams = DEFAULT_PARAMS,
+    desired_direction_ne: NE | None = None,
+    exclude: int = -1,
+    at_usec: int | None = None,
+) -> Detection | None:
+    """The obstacle to avoid this cycle (the closest intersection x_ip), or None.
+
+    ``desired_direction_ne`` (any vector toward the target, e.g. the guidance's velocity) lays the box when the
+    vehicle hovers (speed < hover_speed_m_s), so it does not fly into something from rest; without it a hovering
+    vehicle only sees movers coming at it. ``exclude`` leaves one index out; ``at_usec`` extrapolates the movers
+    from the set's time.
+    """
+    if len(obstacles) == 0 or not params.enabled:
+        return None
+    w = _own_velocity(velocity_ne_m_s, desired_direction_ne, params)
+    zp = complex(position_ne_m[0], position_ne_m[1])
+    z = _centers(obstacles, at_usec)
+    k = _detect_core(obstacles, params, w, z - zp, exclude)
+    return None if k < 0 else _engage(obstacles, k, zp, w, z.item(k), params)
+
+
+def engage(
+    position_ne_m: NE,
+    velocity_ne_m_s: NE,
+    obstacles: ObstacleSet,
+    index: int,
+    params: AvoidanceParams = DEFAULT_PARAMS,
+    desired_direction_ne: NE | None = None,
+    at_usec: int | None = None,
+) -> Detection:
+    """Obstacle ``index`` in the detection box's frame whether or not it is a threat (``in_box`` says)."""
+    w = _own_velocity(velocity_ne_m_s, desired_direction_ne, params)
+    zk = _centers(obstacles, at_usec)[index].item()
+    return _engage(obstacles, index, complex(position_ne_m[0], position_ne_m[1]), w, zk, params)
+
+
+# --- OAA --------------------------------------------------------------------------------------------------------
+
+
+def _limit(v: complex, limit: float) -> complex:
+    if limit <= 0.0:
+        return 0j
+    s = abs(v)
+    return v * (limit / s) if s > limit else v
+
+
+def avoidance_velocity(detection: Detection, params: AvoidanceParams = DEFAULT_PARAMS, side: int | None = None) -> NE:
+    """The lateral and braking forces of the OAA as a velocity correction (north, east), m/s.
+
+    L_f = s (E_br + s C_y) M_x with M_x = 1 + (l_d - C_x) / l_d, times lateral_gain_1_s; B_f = -B_w (l_d - C_x) / l_d
+    along the box; C_x clamped to [0, l_d]; rotated back to NED and limited to max_avoid_speed_m_s. Zero when the
+    obstacle is not in the box (not a threat along the current velocity).
+    """
+    if not detection.in_box:
+        return (0.0, 0.0)
+    dv = _force(detection, params, detection.side if side is None else side)
+    return (dv.real, dv.imag)
+
+
+def _force(det: Detection, p: AvoidanceParams, s: int) -> complex:
+    l_d = det.l_d_m
+    cx = min(max(det.c_x_m, 0.0), l_d)
+    m_x = 1.0 + (l_d - cx) / l_d
+    l_f = s * max(det.e_br_m + s * det.c_y_m, 0.0) * m_x
+    b_f = -p.braking_weight_m_s * (l_d - cx) / l_d
+    un, ue = det.direction_ne
+    return _limit(complex(b_f, p.lateral_gain_1_s * l_f) * complex(un, ue), p.max_avoid_speed_m_s)
+
+
+def _tangent(d: complex, radius: float, side: int) -> complex:
+    """From the vehicle (origin) to the tangent point of the circle of ``radius`` around ``d`` on ``side``.
+
+    Inside the circle there is no tangent: a point ``radius`` away, around the circle on ``side`` and outward.
+    """
+    dist = abs(d)
+    if dist < 1e-9:
+        return complex(0.0, side * radius)
+    x = d / dist
+    if dist > radius * (1.0 + 1e-9):
+        l2 = dist * dist - radius * radius
+        return complex(l2 / dist, side * math.sqrt(l2) * radius / dist) * x
+    around = complex(-(radius - dist) / radius, side) * x  # outward and around
+    return around * (radius / abs(around))
+
+
+def _waypoint_rel(zp: complex, det: Detection, p: AvoidanceParams, side: int) -> complex:
+    cn, ce = det.center_ne_m
+    return _tangent(complex(cn, ce) - zp, det.e_br_m + p.waypoint_margin_m, side)
+
+
+def _to_ground(zp: complex, det: Detection, t_rel: complex) -> complex:
+    """A point given relative to the vehicle in the frame moving with the obstacle, where it is reached in NED."""
+    if not det.moving:
+        return zp + t_rel
+    rs = math.hypot(*det.relative_velocity_ne_m_s)
+    t = abs(t_rel) / rs if rs > 1e-6 else 0.0
+    return zp + t_rel + complex(*det.obstacle_velocity_ne_m_s) * t
+
+
+def _path_blocked(
+    obstacles: ObstacleSet, p: AvoidanceParams, d: np.ndarray, seg: complex, speed: float, exclude: int
+) -> bool:
+    """Whether the straight path ``seg`` (from the vehicle, flown at ``speed``) enters some E_br; d: centers - own."""
+    length = abs(seg)
+    if length < 1e-6:
+        return False
+    e = _arrays(obstacles, p)[0]
+    if obstacles.moving:  # each obstacle's frame: the path relative to it, rotated onto its x axis
+        rel = seg - obstacles.vz * (length / max(speed, p.hover_speed_m_s))
+        rl = np.abs(rel)
+        q = d * rel.conj()
+        q /= np.maximum(rl, 1e-9)
+        t = np.minimum(np.maximum(q.real, 0.0), rl)
+    else:
+        q = d * (seg.conjugate() / length)
+        t = np.minimum(np.maximum(q.real, 0.0), length)
+    blocked = np.abs(q - t) < e  # the closest point of the segment is inside E_br
+    if p.sources != ALL_SOURCES:
+        blocked &= (obstacles.source & p.sources) != 0
+    if exclude >= 0:
+        blocked[exclude] = False
+    return np.count_nonzero(blocked) > 0
+
+
+def path_clear(
+    position_ne_m: NE,
+    target_ne_m: NE,
+    speed_m_s: float,
+    obstacles: ObstacleSet,
+    params: AvoidanceParams = DEFAULT_PARAMS,
+    exclude: int = -1,
+    at_usec: int | None = None,
+) -> bool:
+    """Whether flying straight to ``target_ne_m`` at ``speed_m_s`` stays out of every E_br (movers moving on)."""
+    if len(obstacles) == 0:
+        return True
+    zp = complex(position_ne_m[0], position_ne_m[1])
+    seg = complex(target_ne_m[0], target_ne_m[1]) - zp
+    return not _path_blocked(obstacles, params, _centers(obstacles, at_usec) - zp, seg, speed_m_s, exclude)
+
+
+def _choose_side(
+    zp: complex, det: Detection, obstacles: ObstacleSet, p: AvoidanceParams, first: int, speed: float, d: np.ndarray
+) -> int:
+    for s in (first, -first):
+        t_rel = _waypoint_rel(zp, det, p, s)
+        dist = abs(t_rel)
+        if dist > 1e-6:
+            t_rel *= (dist + det.e_br_m) / dist  # the way to the waypoint and on along the tangent by E_br
+        if not _path_blocked(obstacles, p, d, _to_ground(zp, det, t_rel) - zp, speed, det.index):
+            return s
+    return 0
+
+
+def choose_side(
+    position_ne_m: NE,
+    detection: Detection,
+    obstacles: ObstacleSet,
+    params: AvoidanceParams = DEFAULT_PARAMS,
+    preferred: int | None = None,
+    speed_m_s: float | None = None,
+    at_usec: int | None = None,
+) -> int:
+    """``preferred`` (default the detection's side) if the way around it is clear of the other obstacles, else the
+    other side if that one is, else 0 (both blocked: brake). The way is the straight path to the avoidance waypoint
+    and on along the tangent by E_br, flown at ``speed_m_s`` (default the relative speed)."""
+    first = detection.side if preferred is None else preferred
+    speed = math.hypot(*detection.relative_velocity_ne_m_s) if speed_m_s is None else speed_m_s
+    zp = complex(position_ne_m[0], position_ne_m[1])
+    return _choose_side(zp, detection, obstacles, params, first, speed, _centers(obstacles, at_usec) - zp)
+
+
+def avoidance_waypoint(
+    position_ne_m: NE,
+    detection: Detection,
+    obstacles: ObstacleSet | None = None,
+    params: AvoidanceParams = DEFAULT_PARAMS,
+    side: int | None = None,
+) -> NE | None:
+    """The temporary waypoint around the obstacle: the tangent point from the vehicle to the circle of radius
+    E_br + waypoint_margin_m on ``side`` (default: the detection's side; with ``obstacles`` and no ``side``, the
+    side ``choose_side`` finds clear, None when both are blocked). For a mover the tangent is taken in the frame
+    moving with it and the point returned is where the vehicle meets it in NED."""
+    s = side
+    if s is None:
+        s = detection.side if obstacles is None else choose_side(position_ne_m, detection, obstacles, params)
+        if s == 0:
+            return None
+    zp = complex(position_ne_m[0], position_ne_m[1])
+    wp = _to_ground(zp, detection, _waypoint_rel(zp, detection, params, s))
+    return (wp.real, wp.imag)
+
+
+def passed(
+    position_ne_m: NE,
+    velocity_ne_m_s: NE,
+    obstacle: Detection | Obstacle,
+    params: AvoidanceParams = DEFAULT_PARAMS,
+) -> bool:
+    """Whether the vehicle, flying ``velocity_ne_m_s`` (give the velocity it would fly on its leg: the guidance's),
+    has the obstacle behind it (C_x < 0 in the frame of the motion relative to the obstacle: past the closest
+    approach) or beyond its box (l_d + r), so it can resume the leg. A static obstacle is also passed once the
+    straight path clears it (|C_y| >= E_br + release_margin_m); a mover is not, because its course can change
+    (another RUAV returns to its own leg as soon as it is clear, and both would converge again)."""
+    p = params
+    if isinstance(obstacle, Detection):
+        c, r, vo = obstacle.center_ne_m, obstacle.radius_m, obstacle.obstacle_velocity_ne_m_s
+    else:
+        c, r, vo = obstacle.center_ne_m, obstacle.radius_m, obstacle.velocity_ne_m_s
+    moving = math.hypot(vo[0], vo[1]) > p.moving_speed_m_s
+    d = complex(c[0] - position_ne_m[0], c[1] - position_ne_m[1])
+    rv = complex(velocity_ne_m_s[0] - vo[0], velocity_ne_m_s[1] - vo[1])
+    rs = abs(rv)
+    if rs < 1e-6:
+        return True  # no closing motion
+    loc = d * rv.conjugate() / rs
+    l_d = p.l_dmin_m + p.look_ahead_s * rs
+    if loc.real < 0.0 or abs(d) >= l_d + r:
+        return True
+    return not moving and abs(loc.imag) >= r + p.half_width_m + p.release_margin_m
+
+
+def _tangent_velocity(t_rel: complex, det: Detection, desired: complex, vmax: float) -> complex:
+    """A velocity whose motion relative to the obstacle heads along ``t_rel``: for a static one the desired speed
+    toward the waypoint, for a mover v_o + lambda u with |.| <= vmax (the edge of its collision cone)."""
+    dist = abs(t_rel)
+    if dist < 1e-9:
+        return 0j
+    u = t_rel / dist
+    if not det.moving:
+        return u * min(abs(desired), vmax)
+    vo = complex(*det.obstacle_velocity_ne_m_s)
+    want = abs(desired - vo)
+    b = (vo * u.conjugate()).real
+    disc = b * b - abs(vo) ** 2 + vmax * vmax
+    lam_max = -b + math.sqrt(disc) if disc >= 0.0 else max(-b, 0.0)
+    return vo + u * min(want, max(lam_max, 0.0))
+
+
+class Avoider:
+    """ODA + OAA per FCC cycle. Pure: no I/O, the time is passed in.
+
+    Holds the obstacle being avoided (by source and id, so a rebuilt picture keeps it) and its side until it is
+    passed, so the side does not dither; then the guidance's desired velocity passes through unchanged.
+    """
+
+    def __init__(self, params: AvoidanceParams = DEFAULT_PARAMS) -> None:
+        self.params = params
+        self._held: tuple[int, int] | None = None  # (source, id)
+        self._hint = -1  # its index in the last set
+        self._side = 0
+        self.engaged_usec: int | None = None  # when the held obstacle was engaged
+
+    @property
+    def holding(self) -> tuple[int, int] | None:
+        """(source, id) of the obstacle being avoided, or None."""
+        return self._held
+
+    def reset(self) -> None:
+        self._held, self._hint, self._side, self.engaged_usec = None, -1, 0, None
+
+    def update(
+        self,
+        position_ne_m: NE,
+        velocity_ne_m_s: NE,
+        desired_velocity_ne_m_s: NE,
+        obstacles: ObstacleSet,
+        now_usec: int,
+        max_speed_m_s: float | None = None,
+    ) -> AvoidanceOutput:
+        """The velocity command for this cycle from the guidance's desired velocity (docs/avoidance.md)."""
+        p = self.params
+        if not p.enabled or len(obstacles) == 0:
+            if self._held is not None:
+                self.reset()
+            return _new_output(desired_velocity_ne_m_s, False, None, -1, 0, False, None)
+        w = _own_velocity(velocity_ne_m_s, desired_velocity_ne_m_s, p)
+        zp = complex(position_ne_m[0], position_ne_m[1])
+        z = _centers(obstacles, now_usec)
+        d = z - zp
+        k = _detect_core(obstacles, p, w, d, -1)
+        det = None if k < 0 else _engage(obstacles, k, zp, w, z.item(k), p)
+        held: Detection | None = None  # the obstacle held from earlier cycles, not yet passed
+        if self._held is not None:
+            h = obstacles.index_of(*self._held, self._hint)
+            if h < 0:
+                self.reset()  # gone from the picture
+            elif h == k:
+                held = det  # still in the box: not passed
+            else:
+                held = _engage(obstacles, h, zp, w, z.item(h), p)
+                if passed(position_ne_m, desired_velocity_ne_m_s, held, p):
+                    self.reset()
+                    held = None
+        if det is not None and (held is None or det.index != held.index):
+            cur, side = det, det.side  # a new threat in the box: avoid it, on its natural side first
+            self._held, self.engaged_usec = (det.source, det.id), now_usec
+        elif held is not None:
+            cur, side = held, self._side
+        else:
+            return _new_output(desired_velocity_ne_m_s, False, None, -1, 0, False, None)
+        self._hint = cur.index
+        vmax = p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s
+        desired = complex(desired_velocity_ne_m_s[0], desired_velocity_ne_m_s[1])
+        side = _choose_side(zp, cur, obstacles, p, side, max(abs(desired), p.hover_speed_m_s), d)
+        if side == 0:  # both ways around blocked: brake
+            self._side = cur.side
+            return _new_output((0.0, 0.0), True, None, cur.index, 0, True, cur)
+        self._side = side
+        t_rel = _waypoint_rel(zp, cur, p, side)
+        v = _tangent_velocity(t_rel, cur, desired, vmax)
+        if cur.in_box:
+            v += _force(cur, p, side)
+        v = _limit(v, vmax)
+        wp = _to_ground(zp, cur, t_rel)
+        return _new_output((v.real, v.imag), True, (wp.real, wp.imag), cur.index, side, False, cur)

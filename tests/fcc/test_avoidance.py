@@ -1,0 +1,529 @@
+"""Obstacle detection and avoidance (fcc.avoidance): geometry, forces, side choice, the picture, and kinematic flights.
+
+The flights are a point mass (5 m/s, 3 m/s^2, 50 Hz) flying the FCC's own leg guidance, with the Avoider between
+the guidance and the velocity command, as the commander uses it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from fcc.avoidance import (
+    KNOWN,
+    LEFT,
+    RIGHT,
+    SENSED,
+    TRAFFIC,
+    AvoidanceParams,
+    Avoider,
+    ObstacleSet,
+    ScanTracker,
+    TrafficTable,
+    avoidance_velocity,
+    avoidance_waypoint,
+    choose_side,
+    cluster_scan,
+    detect,
+    engage,
+    fuse,
+    merge,
+    obstacles_from_fence,
+    passed,
+    path_clear,
+)
+from fcc.guidance import GuidanceParams, leg_guidance
+from fcc.mission.items import FENCE, MissionItem
+from hil_bridge.contract import ObstacleScan, TrafficReport
+from hil_bridge.geo import GeoPoint, LocalFrame
+
+P = AvoidanceParams()
+R_VEH = P.vehicle_radius_m
+MARGIN = P.safety_margin_m
+NORTH_5 = (5.0, 0.0)
+ORIGIN = (0.0, 0.0)
+FRAME = LocalFrame(GeoPoint(47.397742, 8.545594, 488.0))
+
+
+def static(*circles: tuple[float, float, float]) -> ObstacleSet:
+    """Static KNOWN obstacles from (north, east, radius)."""
+    a = np.array(circles, dtype=float).reshape(-1, 3)
+    return ObstacleSet.build(a[:, :2], a[:, 2])
+
+
+def mover(center: tuple[float, float], velocity: tuple[float, float], radius: float = R_VEH, ident: int = 1,
+          time_usec: int = 0) -> ObstacleSet:  # fmt: skip
+    return ObstacleSet.build([center], [radius], [velocity], TRAFFIC, time_usec, [ident], time_usec)
+
+
+# --- ODA: detection geometry ------------------------------------------------------------------------------------
+
+
+def test_obstacle_ahead_in_the_box_is_detected_in_the_local_frame() -> None:
+    det = detect(ORIGIN, NORTH_5, static((15.0, 0.5, 1.0)), P)
+    assert det is not None and det.index == 0 and det.in_box
+    assert det.c_x_m == pytest.approx(15.0) and det.c_y_m == pytest.approx(0.5), "y to the right (east)"
+    assert det.e_br_m == pytest.approx(1.0 + R_VEH + MARGIN)
+    assert det.l_d_m == pytest.approx(P.l_dmin_m + 5.0 * P.look_ahead_s)  # eq. 22
+    assert det.x_ip_m == pytest.approx(15.0 - math.sqrt(det.e_br_m**2 - 0.25))
+    assert det.direction_ne == pytest.approx((1.0, 0.0))
+
+
+def test_behind_and_beside_are_dropped() -> None:
+    assert detect(ORIGIN, NORTH_5, static((-5.0, 0.0, 1.0)), P) is None, "behind (x < 0)"
+    e_br = 1.0 + R_VEH + MARGIN
+    assert detect(ORIGIN, NORTH_5, static((10.0, e_br + 0.05, 1.0)), P) is None, "beside, outside E_br"
+    assert detect(ORIGIN, NORTH_5, static((10.0, -(e_br + 0.05), 1.0)), P) is None
+    assert detect(ORIGIN, NORTH_5, static((10.0, e_br - 0.05, 1.0)), P) is not None, "just inside E_br"
+
+
+def test_box_length_scales_with_speed() -> None:
+    far = static((30.0, 0.0, 1.0))  # l_d + r = 26 m at 5 m/s, 32 m at 7 m/s
+    assert detect(ORIGIN, NORTH_5, far, P) is None
+    det = detect(ORIGIN, (7.0, 0.0), far, P)
+    assert det is not None and det.l_d_m == pytest.approx(10.0 + 7.0 * 3.0)
+
+
+def test_the_closest_intersection_wins_not_the_closest_center() -> None:
+    obs = static((20.0, 0.0, 1.0), (12.0, 1.0, 1.0), (15.0, -0.5, 3.0))
+    det = detect(ORIGIN, NORTH_5, obs, P)
+    assert det is not None and det.index == 1  # x_ip 9.4 m, against 10.3 m and 17.2 m
+    big = merge(obs, static((14.0, 0.0, 4.0)))  # its center is farther, but its circle starts at 8.2 m
+    det = detect(ORIGIN, NORTH_5, big, P)
+    assert det is not None and det.index == 3 and det.x_ip_m == pytest.approx(14.0 - (4.0 + R_VEH + MARGIN))
+
+
+def test_inside_the_expanded_circle_the_far_intersection_is_taken() -> None:
+    det = detect(ORIGIN, NORTH_5, static((1.0, 0.0, 2.0)), P)  # E_br 3.775: the vehicle is inside it
+    assert det is not None and det.x_ip_m == pytest.approx(1.0 + 3.775)
+
+
+def test_hovering_the_box_looks_toward_the_target() -> None:
+    east = static((0.0, 8.0, 1.0))
+    assert detect(ORIGIN, (0.0, 0.0), east, P) is None, "at rest, without a direction: nothing comes closer"
+    det = detect(ORIGIN, (0.0, 0.0), east, P, desired_direction_ne=(0.0, 2.0))
+    assert det is not None and det.direction_ne == pytest.approx((0.0, 1.0)) and det.c_x_m == pytest.approx(8.0)
+
+
+def test_sources_mask_and_disable() -> None:
+    obs = mover((15.0, 0.0), (0.0, 0.0))
+    assert detect(ORIGIN, NORTH_5, obs, P) is not None
+    assert detect(ORIGIN, NORTH_5, obs, AvoidanceParams(sources=KNOWN | SENSED)) is None
+    assert detect(ORIGIN, NORTH_5, obs, AvoidanceParams(enabled=False)) is None
+    assert detect(ORIGIN, NORTH_5, ObstacleSet.empty(), P) is None
+
+
+# --- ODA: movers in the relative frame ------------------------------------------------------------------------
+
+
+def test_crossing_mover_found_in_the_relative_frame_that_the_static_test_misses() -> None:
+    # north at 5 m/s; a mover 15 m north, 15 m west, going east at 5 m/s: both reach (15, 0) in 3 s
+    crossing = mover((15.0, -15.0), (0.0, 5.0))
+    frozen = mover((15.0, -15.0), (0.0, 0.0))
+    assert detect(ORIGIN, NORTH_5, frozen, P) is None, "where it is now, it is outside the box"
+    det = detect(ORIGIN, NORTH_5, crossing, P)
+    assert det is not None and det.moving
+    assert det.c_y_m == pytest.approx(0.0, abs=1e-9), "on a collision course: zero miss distance"
+    assert det.t_ca_s == pytest.approx(3.0)
+    assert det.center_at_tca_ne_m == pytest.approx((15.0, 0.0))
+    assert det.l_d_m == pytest.approx(10.0 + math.hypot(5.0, 5.0) * 3.0), "box length from the relative speed"
+
+
+def test_mover_going_away_is_not_a_threat() -> None:
+    ahead_faster = mover((15.0, 0.0), (8.0, 0.0))
+    assert detect(ORIGIN, NORTH_5, mover((15.0, 0.0), (0.0, 0.0)), P) is not None, "static there: a threat"
+    assert detect(ORIGIN, NORTH_5, ahead_faster, P) is None, "it pulls away: behind in the relative frame"
+
+
+def test_mover_coming_at_a_hovering_vehicle_is_seen() -> None:
+    det = detect(ORIGIN, (0.0, 0.0), mover((0.0, -20.0), (0.0, 4.0)), P)
+    assert det is not None and det.direction_ne == pytest.approx((0.0, -1.0))
+
+
+def test_movers_are_extrapolated_from_the_sets_time() -> None:
+    obs = mover((15.0, -25.0), (0.0, 5.0), time_usec=0)  # at t = 2 s it is at (15, -15)
+    det = detect(ORIGIN, NORTH_5, obs, P, at_usec=2_000_000)
+    assert det is not None and det.center_ne_m == pytest.approx((15.0, -15.0))
+    assert obs.at(2_000_000).centers_ne_m[0] == pytest.approx((15.0, -15.0))
+
+
+# --- OAA: forces ----------------------------------------------------------------------------------------------
+
+BIG = AvoidanceParams(max_avoid_speed_m_s=100.0)  # no saturation: the forces as written
+
+
+def test_lateral_force_pushes_away_from_the_obstacle() -> None:
+    right = detect(ORIGIN, NORTH_5, static((15.0, 1.0, 1.0)), BIG)
+    left = detect(ORIGIN, NORTH_5, static((15.0, -1.0, 1.0)), BIG)
+    ahead = detect(ORIGIN, NORTH_5, static((15.0, 0.0, 1.0)), BIG)
+    assert right is not None and left is not None and ahead is not None
+    assert right.side == LEFT and avoidance_velocity(right, BIG)[1] < 0.0, "obstacle right: push left (west)"
+    assert left.side == RIGHT and avoidance_velocity(left, BIG)[1] > 0.0, "obstacle left: push right (east)"
+    assert ahead.side == RIGHT and avoidance_velocity(ahead, BIG)[1] > 0.0, "dead ahead: pass right"
+    # L_f = -sign(C_y) (E_br - |C_y|) M_x, M_x = 1 + (l_d - C_x) / l_d, times the gain
+    m_x = 1.0 + (25.0 - 15.0) / 25.0
+    assert avoidance_velocity(right, BIG)[1] == pytest.approx(-BIG.lateral_gain_1_s * (right.e_br_m - 1.0) * m_x)
+
+
+def test_lateral_force_grows_as_the_obstacle_nears() -> None:
+    far = detect(ORIGIN, NORTH_5, static((20.0, 1.0, 1.0)), BIG)
+    near = detect(ORIGIN, NORTH_5, static((5.0, 1.0, 1.0)), BIG)
+    assert far is not None and near is not None
+    assert abs(avoidance_velocity(near, BIG)[1]) > abs(avoidance_velocity(far, BIG)[1])
+
+
+def test_braking_is_strongest_at_contact_and_zero_at_the_box_end() -> None:
+    bw = BIG.braking_weight_m_s
+    at_end = engage(ORIGIN, NORTH_5, static((25.0, 0.0, 1.0)), 0, BIG)  # C_x = l_d
+    at_contact = engage(ORIGIN, NORTH_5, static((0.0, 0.5, 1.0)), 0, BIG)  # C_x = 0
+    middle = engage(ORIGIN, NORTH_5, static((12.5, 0.0, 1.0)), 0, BIG)
+    assert at_end.in_box and at_contact.in_box and middle.in_box
+    assert avoidance_velocity(at_end, BIG)[0] == pytest.approx(0.0, abs=1e-12)
+    assert avoidance_velocity(at_contact, BIG)[0] == pytest.approx(-bw)
+    assert avoidance_velocity(middle, BIG)[0] == pytest.approx(-bw / 2)
+
+
+def test_force_is_limited_and_zero_outside_the_box() -> None:
+    det = detect(ORIGIN, NORTH_5, static((1.0, 0.2, 3.0)), P)
+    assert det is not None and math.hypot(*avoidance_velocity(det, P)) == pytest.approx(P.max_avoid_speed_m_s)
+    outside = engage(ORIGIN, NORTH_5, static((10.0, 8.0, 1.0)), 0, P)
+    assert not outside.in_box and avoidance_velocity(outside, P) == (0.0, 0.0)
+
+
+# --- OAA: waypoint, side choice, passing ------------------------------------------------------------------------
+
+
+def test_avoidance_waypoint_is_the_tangent_point_on_the_chosen_side() -> None:
+    det = detect(ORIGIN, NORTH_5, static((20.0, 0.0, 2.5)), P)
+    assert det is not None and det.side == RIGHT
+    wp = avoidance_waypoint(ORIGIN, det, params=P)
+    assert wp is not None
+    radius = det.e_br_m + P.waypoint_margin_m
+    assert math.hypot(wp[0] - 20.0, wp[1]) == pytest.approx(radius), "on the pushed-out circle"
+    # tangent: the radius to it is perpendicular to the line from the vehicle
+    assert (wp[0] - 20.0) * wp[0] + wp[1] * wp[1] == pytest.approx(0.0, abs=1e-9)
+    assert wp[1] > 0.0, "right of a northbound vehicle: east"
+    left = avoidance_waypoint(ORIGIN, det, params=P, side=LEFT)
+    assert left is not None and left[1] == pytest.approx(-wp[1]) and left[0] == pytest.approx(wp[0])
+
+
+def test_side_by_side_obstacles_the_avoidance_does_not_steer_into_the_second() -> None:
+    # A slightly left of the path (its natural side: pass right), B to the right; the gap is too narrow to fly
+    pair = static((20.0, -1.0, 1.5), (20.0, 4.0, 1.5))
+    det = detect(ORIGIN, NORTH_5, pair, P)
+    assert det is not None and det.index == 0 and det.side == RIGHT
+    right = avoidance_waypoint(ORIGIN, det, params=P, side=RIGHT)
+    assert right is not None and not path_clear(ORIGIN, right, 5.0, pair, P, exclude=0), "right leads into B"
+    assert choose_side(ORIGIN, det, pair, P) == LEFT
+    out = Avoider(P).update(ORIGIN, NORTH_5, NORTH_5, pair, 0)
+    assert out.active and out.side == LEFT and out.velocity_ne_m_s[1] < 0.0, "steers left, away from B"
+    assert path_clear(ORIGIN, out.target_ne_m, 5.0, pair, P, exclude=0)  # type: ignore[arg-type]
+
+
+def test_both_sides_blocked_brakes() -> None:
+    wall = static(*((20.0, e, 1.2) for e in np.arange(-10.0, 10.5, 2.0)))
+    out = Avoider(P).update(ORIGIN, NORTH_5, NORTH_5, wall, 0)
+    assert out.active and out.braking and out.velocity_ne_m_s == (0.0, 0.0)
+
+
+def test_passed_once_behind_or_clear_of_the_path() -> None:
+    o = static((20.0, 0.0, 2.5)).get(0)
+    assert not passed((10.0, 0.0), NORTH_5, o, P), "ahead on the path"
+    assert passed((21.0, 4.0), NORTH_5, o, P), "its center is behind"
+    assert passed((10.0, 5.0), NORTH_5, o, P), "the straight path clears E_br + the release margin"
+    assert not passed((10.0, 4.3), NORTH_5, o, P), "inside the release margin"
+
+
+def test_avoider_holds_its_side_while_avoiding() -> None:
+    av = Avoider(P)
+    obs = static((20.0, 0.0, 2.5))
+    first = av.update(ORIGIN, NORTH_5, NORTH_5, obs, 0)
+    assert first.active and first.side == RIGHT
+    # a little later the obstacle appears slightly right of the velocity: naturally a LEFT; the side is held
+    det = detect((2.0, -0.3), NORTH_5, obs, P)
+    assert det is not None and det.side == LEFT
+    later = av.update((2.0, -0.3), NORTH_5, NORTH_5, obs, 4000)
+    assert later.active and later.side == RIGHT and later.velocity_ne_m_s[1] > 0.0
+    assert av.holding == (KNOWN, 0)
+
+
+def test_avoider_passes_the_desired_velocity_through_when_clear() -> None:
+    av = Avoider(P)
+    assert av.update(ORIGIN, NORTH_5, (4.0, 1.0), ObstacleSet.empty(), 0).velocity_ne_m_s == (4.0, 1.0)
+    out = av.update(ORIGIN, NORTH_5, (4.0, 1.0), static((0.0, 30.0, 1.0)), 0)
+    assert not out.active and out.velocity_ne_m_s == (4.0, 1.0) and out.target_ne_m is None
+    off = Avoider(AvoidanceParams(enabled=False)).update(ORIGIN, NORTH_5, NORTH_5, static((10.0, 0.0, 2.0)), 0)
+    assert not off.active and off.velocity_ne_m_s == NORTH_5
+
+
+# --- head-on: rules of the air ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("offset_m", [0.0, 0.3, -0.3])
+def test_head_on_both_vehicles_turn_to_their_right(offset_m: float) -> None:
+    a_pos, a_vel = (0.0, 0.0), (5.0, 0.0)  # northbound
+    b_pos, b_vel = (40.0, offset_m), (-5.0, 0.0)  # southbound, mirrored
+    out_a = Avoider(P).update(a_pos, a_vel, a_vel, mover(b_pos, b_vel, ident=2), 0)
+    out_b = Avoider(P).update(b_pos, b_vel, b_vel, mover(a_pos, a_vel, ident=1), 0)
+    assert out_a.active and out_b.active and out_a.side == RIGHT and out_b.side == RIGHT
+    assert out_a.velocity_ne_m_s[1] > 0.3, "A's right is east"
+    assert out_b.velocity_ne_m_s[1] < -0.3, "B's right is west"
+
+
+# --- kinematic flights ------------------------------------------------------------------------------------------
+
+DT_S = 0.02
+V_MAX = 5.0
+A_MAX = 3.0
+
+
+class PointMass:
+    """A vehicle with a velocity limit and an acceleration limit, flying the FCC's leg guidance."""
+
+    def __init__(self, start: tuple[float, float], end: tuple[float, float], avoid: bool) -> None:
+        self.start, self.end = start, end
+        self.p, self.v = start, (0.0, 0.0)
+        self.yaw = math.atan2(end[1] - start[1], end[0] - start[0])
+        self.avoider = Avoider(P) if avoid else None
+        self.sides: set[int] = set()
+
+    def step(self, obstacles: ObstacleSet, now_usec: int) -> None:
+        g = leg_guidance(self.start, self.end, self.p, self.v, self.yaw, V_MAX, V_MAX, GuidanceParams())
+        self.yaw = g.yaw_rad  # the nose follows the way
+        cmd = g.velocity_ne_m_s
+        if self.avoider is not None:
+            out = self.avoider.update(self.p, self.v, cmd, obstacles, now_usec)
+            cmd = out.velocity_ne_m_s
+            if out.active:
+                self.sides.add(out.side)
+        dvn, dve = cmd[0] - self.v[0], cmd[1] - self.v[1]
+        k = min(1.0, A_MAX * DT_S / max(math.hypot(dvn, dve), 1e-12))
+        vn, ve = self.v[0] + k * dvn, self.v[1] + k * dve
+        s = math.hypot(vn, ve)
+        if s > V_MAX:
+            vn, ve = vn * V_MAX / s, ve * V_MAX / s
+        self.v = (vn, ve)
+        self.p = (self.p[0] + vn * DT_S, self.p[1] + ve * DT_S)
+
+    @property
+    def arrived(self) -> bool:
+        return math.hypot(self.p[0] - self.end[0], self.p[1] - self.end[1]) < 1.0 and math.hypot(*self.v) < 0.3
+
+
+def fly_past(circles: list[tuple[float, float, float]], avoid: bool, start=(0.0, 0.0), end=(80.0, 0.0),
+             seconds: float = 40.0) -> tuple[float, PointMass]:  # fmt: skip
+    """Minimum clearance (center distance - radii) to the circles over the flight, and the vehicle."""
+    obs = static(*circles)
+    c = np.array(circles, dtype=float)
+    veh = PointMass(start, end, avoid)
+    clearance = math.inf
+    for i in range(int(seconds / DT_S)):
+        veh.step(obs, i * 20_000)
+        d = np.hypot(c[:, 0] - veh.p[0], c[:, 1] - veh.p[1]) - c[:, 2] - R_VEH
+        clearance = min(clearance, float(d.min()))
+        if veh.arrived:
+            break
+    return clearance, veh
+
+
+@pytest.mark.parametrize("offset_m", [0.0, 0.5, -1.5, 3.0])
+def test_kinematic_flight_past_a_static_circle_keeps_the_margin_and_resumes_the_leg(offset_m: float) -> None:
+    clearance, veh = fly_past([(40.0, offset_m, 2.5)], avoid=True)
+    assert clearance >= MARGIN, f"clearance {clearance:.2f} m below the safety margin"
+    assert veh.arrived, f"did not reach the leg's end: at {veh.p}"
+    assert abs(veh.p[1]) < 0.5, "back on the leg"
+
+
+def test_kinematic_flight_without_avoidance_collides() -> None:
+    clearance, veh = fly_past([(40.0, 0.0, 2.5)], avoid=False)
+    assert clearance < 0.0 and veh.arrived  # it flew through the obstacle: the test above is not vacuous
+
+
+def test_kinematic_flight_through_a_field_and_past_a_side_by_side_pair() -> None:
+    clearance, veh = fly_past([(20.0, -1.0, 2.0), (35.0, 3.0, 2.5), (50.0, -2.0, 3.0), (62.0, 1.0, 1.5)], True)
+    assert clearance >= MARGIN and veh.arrived
+    clearance, veh = fly_past([(30.0, -1.0, 1.5), (30.0, 4.0, 1.5)], True)
+    assert clearance >= MARGIN and veh.arrived and veh.sides == {LEFT}
+
+
+def fly_head_on(avoid: bool, offset_m: float = 0.0, seconds: float = 30.0) -> tuple[float, PointMass, PointMass]:
+    """Two RUAVs on reciprocal legs, each seeing the other as ADS-B traffic; minimum clearance (radii off)."""
+    a = PointMass((0.0, 0.0), (60.0, 0.0), avoid)
+    b = PointMass((60.0, offset_m), (0.0, offset_m), avoid)
+    clearance = math.inf
+    for i in range(int(seconds / DT_S)):
+        us = i * 20_000
+        seen_by_a = mover(b.p, b.v, R_VEH, 2, us)
+        seen_by_b = mover(a.p, a.v, R_VEH, 1, us)
+        a.step(seen_by_a, us)
+        b.step(seen_by_b, us)
+        clearance = min(clearance, math.hypot(a.p[0] - b.p[0], a.p[1] - b.p[1]) - 2 * R_VEH)
+    return clearance, a, b
+
+
+@pytest.mark.parametrize("offset_m", [0.0, 0.3, 2.0])
+def test_two_point_masses_head_on_both_pass_with_the_margin(offset_m: float) -> None:
+    clearance, a, b = fly_head_on(True, offset_m)
+    assert clearance >= MARGIN, f"clearance {clearance:.2f} m"
+    assert a.arrived and b.arrived
+    assert a.sides == b.sides and len(a.sides) == 1, "both pass on the same hand (their own right, or both left)"
+    if abs(offset_m) < 1.0:
+        assert a.sides == {RIGHT}
+
+
+def test_two_point_masses_head_on_without_avoidance_collide() -> None:
+    clearance, _, _ = fly_head_on(False)
+    assert clearance < 0.0
+
+
+def test_kinematic_flight_past_a_crossing_mover() -> None:
+    veh = PointMass((0.0, 0.0), (80.0, 0.0), True)
+    blind = PointMass((0.0, 0.0), (80.0, 0.0), False)
+    c0, vel, r = (40.0, -26.5), (0.0, 3.0), 1.0  # it crosses the leg where the vehicle gets there
+    clear = {id(veh): math.inf, id(blind): math.inf}
+    for i in range(int(30.0 / DT_S)):
+        us, t = i * 20_000, i * DT_S
+        c = (c0[0] + vel[0] * t, c0[1] + vel[1] * t)
+        for v in (veh, blind):
+            v.step(mover(c, vel, r, 7, us), us)
+            clear[id(v)] = min(clear[id(v)], math.hypot(v.p[0] - c[0] - vel[0] * DT_S,
+                                                        v.p[1] - c[1] - vel[1] * DT_S) - r - R_VEH)  # fmt: skip
+    assert clear[id(blind)] < 0.0
+    assert clear[id(veh)] >= MARGIN and veh.arrived
+
+
+# --- the picture: scan clustering and tracking --------------------------------------------------------------------
+
+
+def cast_scan(time_usec: int, position: tuple[float, float], yaw_rad: float,
+              circles: list[tuple[float, float, float]], max_m: float = 40.0) -> ObstacleScan:  # fmt: skip
+    """A 72-sector body-frame scan of circles (north, east, radius), ranges from the vehicle's center."""
+    ang = yaw_rad + np.radians(np.arange(72) * 5.0)
+    rays = np.column_stack((np.cos(ang), np.sin(ang)))
+    c = np.array(circles, dtype=float).reshape(-1, 3)
+    d = c[:, :2] - np.asarray(position)
+    tca = rays @ d.T
+    disc = c[:, 2] ** 2 - (d * d).sum(1) + tca**2
+    t = np.where((disc >= 0) & (tca > 0), tca - np.sqrt(np.maximum(disc, 0.0)), np.inf).min(axis=1, initial=np.inf)
+    t[t > max_m] = np.inf
+    return ObstacleScan(time_usec, tuple(t.tolist()), max_distance_m=max_m)
+
+
+@pytest.mark.parametrize("bearing_deg", [0.0, 1.3, 2.5, 3.7])
+def test_scan_cluster_recovers_a_circle(bearing_deg: float) -> None:
+    pos, yaw = (5.0, -2.0), math.radians(30.0)
+    b = math.radians(bearing_deg) + yaw
+    center = (pos[0] + 12.0 * math.cos(b), pos[1] + 12.0 * math.sin(b))
+    clusters = cluster_scan(cast_scan(0, pos, yaw, [(*center, 2.5)]), pos, yaw)
+    assert len(clusters) == 1
+    cl = clusters[0]
+    assert math.hypot(cl.center_ne_m[0] - center[0], cl.center_ne_m[1] - center[1]) < 0.5
+    assert cl.radius_m == pytest.approx(2.5, abs=0.5)
+    assert cl.range_m == pytest.approx(12.0 - 2.5, abs=0.2), "the near surface"
+
+
+def test_scan_clusters_separate_obstacles_and_far_small_ones() -> None:
+    circles = [(10.0, 0.0, 1.0), (0.0, -15.0, 3.0), (-20.0, 5.0, 2.0), (25.0, 25.0, 1.5)]
+    clusters = cluster_scan(cast_scan(0, ORIGIN, 0.0, circles), ORIGIN, 0.0)
+    assert len(clusters) == 4
+    for n, e, r in circles:
+        best = min(clusters, key=lambda c: math.hypot(c.center_ne_m[0] - n, c.center_ne_m[1] - e))
+        assert math.hypot(best.center_ne_m[0] - n, best.center_ne_m[1] - e) < 1.5
+        assert best.radius_m >= 0.5 * r
+    assert cluster_scan(ObstacleScan(0, (math.inf,) * 72), ORIGIN, 0.0) == []
+    assert cluster_scan(ObstacleScan(0, (math.nan,) * 72), ORIGIN, 0.0) == []
+
+
+def test_scan_tracker_tracks_a_mover_and_keeps_a_static_one_still() -> None:
+    tracker = ScanTracker()
+    for i in range(41):  # 4 s at 10 Hz; the vehicle flies north at 2 m/s and yaws
+        t = 0.1 * i
+        us = int(t * 1e6)
+        own = (2.0 * t, 0.0)
+        yaw = 0.2 * t
+        circles = [(15.0, -10.0 + 2.0 * t, 1.5), (20.0, 8.0, 2.5)]
+        tracker.update(cast_scan(us, own, yaw, circles), own, yaw, us)
+    obs = tracker.obstacles(us)
+    assert len(obs) == 2 and set(obs.source.tolist()) == {SENSED}
+    i_mov = int(np.argmin(np.hypot(*(obs.centers_ne_m - (15.0, -2.0)).T)))
+    i_st = 1 - i_mov
+    assert obs.centers_ne_m[i_mov] == pytest.approx((15.0, -2.0), abs=0.5)
+    assert obs.velocities_ne_m_s[i_mov] == pytest.approx((0.0, 2.0), abs=0.3)
+    assert obs.centers_ne_m[i_st] == pytest.approx((20.0, 8.0), abs=0.5)
+    assert tuple(obs.velocities_ne_m_s[i_st]) == (0.0, 0.0)
+    assert obs.radii_m[i_st] == pytest.approx(2.5, abs=0.5)
+    # extrapolated between scans, dropped when unseen for a second
+    assert tracker.obstacles(us + 500_000).centers_ne_m[i_mov] == pytest.approx((15.0, -1.0), abs=0.5)
+    assert len(tracker.obstacles(us + 1_100_000)) == 0
+    tracker.update(cast_scan(us + 1_200_000, ORIGIN, 0.0, []), ORIGIN, 0.0)
+    assert len(tracker) == 0
+
+
+# --- the picture: traffic, fence, fusion ------------------------------------------------------------------------
+
+
+def report(icao: int, north: float, east: float, course_deg: float, speed: float) -> TrafficReport:
+    g = FRAME.to_geodetic(north, east, -10.0)
+    return TrafficReport(icao, g.lat_deg, g.lon_deg, g.alt_msl_m, math.radians(course_deg), speed)
+
+
+def test_traffic_table_positions_velocities_staleness_and_own_ship() -> None:
+    table = TrafficTable(own_icao=0x100001)
+    table.update(report(0x100001, 5.0, 5.0, 0.0, 5.0), FRAME, 0)  # ourselves
+    table.update(report(0x100002, 30.0, -10.0, 90.0, 4.0), FRAME, 0)  # going east
+    obs = table.obstacles(0)
+    assert len(obs) == 1 and int(obs.ids[0]) == 0x100002 and int(obs.source[0]) == TRAFFIC
+    assert obs.centers_ne_m[0] == pytest.approx((30.0, -10.0), abs=0.05)
+    assert obs.velocities_ne_m_s[0] == pytest.approx((0.0, 4.0), abs=1e-6)
+    assert obs.radii_m[0] == pytest.approx(R_VEH)
+    assert table.obstacles(1_000_000).centers_ne_m[0] == pytest.approx((30.0, -6.0), abs=0.05), "extrapolated"
+    assert len(table.obstacles(2_900_000)) == 1
+    assert len(table.obstacles(3_100_000)) == 0, "stale after 3 s"
+    table.update(report(0x100003, 0.0, 0.0, 0.0, 0.0), FRAME, 3_200_000)
+    assert len(table) == 1, "the stale one is pruned"
+
+
+def test_fence_circle_exclusions_become_known_obstacles() -> None:
+    g = FRAME.to_geodetic(35.0, 0.0, 0.0)
+    circle = MissionItem(0, mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, param1=2.5,
+                         x=round(g.lat_deg * 1e7), y=round(g.lon_deg * 1e7), mission_type=FENCE)  # fmt: skip
+    corners = [FRAME.to_geodetic(n, e, 0.0) for n, e in ((-10, -10), (-10, -6), (-6, -6), (-6, -10))]
+    square = [MissionItem(1 + i, mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+                          param1=4, x=round(v.lat_deg * 1e7), y=round(v.lon_deg * 1e7), mission_type=FENCE)
+              for i, v in enumerate(corners)]  # fmt: skip
+    inclusion = MissionItem(5, mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, param1=500,
+                            x=circle.x, y=circle.y, mission_type=FENCE)  # fmt: skip
+    obs = obstacles_from_fence([circle, *square, inclusion], FRAME)
+    assert len(obs) == 2 and set(obs.source.tolist()) == {KNOWN}
+    assert obs.centers_ne_m[0] == pytest.approx((35.0, 0.0), abs=0.02) and obs.radii_m[0] == 2.5
+    assert obs.centers_ne_m[1] == pytest.approx((-8.0, -8.0), abs=0.02)
+    assert obs.radii_m[1] == pytest.approx(2.0 * math.sqrt(2.0), abs=0.02), "the polygon's circumscribed circle"
+    assert len(obstacles_from_fence(square, FRAME, polygons=False)) == 0
+
+
+def test_fuse_drops_scan_clusters_that_duplicate_fence_or_traffic() -> None:
+    known = static((35.0, 0.0, 2.5))
+    traffic = mover((10.0, 10.0), (0.0, 3.0), R_VEH, 0x100002)
+    sensed = ObstacleSet.build([(34.6, 0.3), (10.2, 9.9), (-20.0, 0.0)], [2.3, 1.0, 1.5], None, SENSED, 0, [1, 2, 3])
+    pic = fuse(known, sensed, traffic, margin_m=1.0)
+    assert len(pic) == 3
+    assert sorted(pic.source.tolist()) == [KNOWN, SENSED, TRAFFIC]
+    i_t = int(np.flatnonzero(pic.source == TRAFFIC)[0])
+    assert pic.radii_m[i_t] == pytest.approx(1.0), "the traffic target takes the scan's larger size"
+    assert pic.velocities_ne_m_s[i_t] == pytest.approx((0.0, 3.0)), "and keeps its ADS-B velocity"
+    assert pic.centers_ne_m[int(np.flatnonzero(pic.source == SENSED)[0])] == pytest.approx((-20.0, 0.0))
+    assert len(fuse(None, None, None)) == 0
+    assert len(merge()) == 0 and len(merge(ObstacleSet.empty(), known)) == 1
+
+
+def test_obstacle_set_validation_and_lookup() -> None:
+    with pytest.raises(ValueError):
+        ObstacleSet(np.zeros((2, 2)), np.zeros(3), np.zeros((2, 2)), np.zeros(2, dtype=np.int64),
+                    np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64))  # fmt: skip
+    obs = ObstacleSet.build([(1.0, 2.0), (3.0, 4.0)], [1.0, 2.0], None, [KNOWN, TRAFFIC], 0, [7, 7])
+    assert obs.index_of(TRAFFIC, 7) == 1 and obs.index_of(KNOWN, 7) == 0 and obs.index_of(SENSED, 7) == -1
+    assert obs.get(1).center_ne_m == (3.0, 4.0) and not obs.moving
+    assert obs.centers_ne_m.flags.writeable is False

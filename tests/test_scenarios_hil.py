@@ -1,0 +1,43 @@
+"""Every shipped scenario, flown as on the bench: ruav-sim starts the plant and one FCC per vehicle as processes
+over ptys and plays the ground station over UDP. Lockstep runs depend on the seed alone, so these are exact.
+With the steering behaviours off the same scenarios collide: the avoidance is what keeps them apart."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from plant.scenario import load_scenario
+from tests.flight_harness import fly_scenario
+
+pytestmark = pytest.mark.hil
+
+SCENARIOS = sorted(Path(__file__).resolve().parent.parent.joinpath("scenarios").glob("*.toml"))
+SAFETY_MARGIN_M = 1.0  # DESIGN.md section 5's default
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda p: p.stem)
+def test_scenario_flies_clear_and_completes(scenario: Path, tmp_path: Path) -> None:
+    out = subprocess.run([sys.executable, "-m", "tools.sim", str(scenario), "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=900)  # fmt: skip
+    assert "Traceback" not in out.stderr, out.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["collisions"] == 0, out.stdout
+    for v in summary["vehicles"]:
+        assert v["mission_complete"], f"veh{v['sysid']}: {out.stdout[-2000:]}"
+        assert v["collisions"] == 0
+        assert v["min_clearance_m"] is not None and v["min_clearance_m"] >= SAFETY_MARGIN_M, v
+        assert v["path_length_m"] >= 0.95 * v["planned_length_m"], "it flew the mission, not a shortcut"
+    assert out.returncode == 0, out.stderr
+    for name in ("trajectories.png", "time_series.png", "truth.npz", "veh1.tlog"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda p: p.stem)
+def test_without_avoidance_the_scenario_collides(scenario: Path) -> None:
+    f = fly_scenario(load_scenario(scenario), avoidance=False)
+    assert f.sim.clearance.summary().collisions > 0, "avoidance is what keeps these scenarios apart"

@@ -1,0 +1,106 @@
+"""Avoidance bench: the per-cycle cost of ODA + OAA (``Avoider.update``) in CPython.
+
+    python tools/bench_avoid.py [--cycles 20000] [--seed 1]
+
+Per-cycle cost, for 10, 100 and 1,000 obstacles scattered around a vehicle flying north at 5 m/s (goal: <= 100 us
+at 100): median and p99 in microseconds of
+  * clear   - static obstacles, none in the detection box (the common cycle: detect finds nothing);
+  * active  - static obstacles, one dead ahead in the box (detect, the side check against all the others, the
+              avoidance waypoint and the forces);
+  * movers  - the same with every obstacle moving (a box per obstacle in its relative frame, extrapolation);
+and, for reference, ``detect`` alone on the active picture.
+
+main() runs the SECTIONS in order; a section is a function (args) -> None that prints its own table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from fcc.avoidance import KNOWN, TRAFFIC, AvoidanceParams, Avoider, ObstacleSet, detect
+
+POSITION = (0.0, 0.0)
+VELOCITY = (5.0, 0.0)  # north at 5 m/s
+COUNTS = (10, 100, 1000)
+
+
+def field(n: int, seed: int, ahead: bool, moving: bool) -> ObstacleSet:
+    """n obstacles of 0.5-3 m radius in a 200 m square around the vehicle, outside its 25 m box; with ``ahead``
+    the first one sits 15 m dead ahead."""
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(-100.0, 100.0, (n, 2))
+    near_box = (c[:, 0] > -5.0) & (c[:, 0] < 40.0) & (np.abs(c[:, 1]) < 12.0)
+    c[near_box, 1] += np.sign(c[near_box, 1] + 1e-9) * 15.0  # keep the box clear
+    r = rng.uniform(0.5, 3.0, n)
+    if ahead:
+        c[0] = (15.0, 0.0)
+    v = rng.uniform(-2.0, 2.0, (n, 2)) if moving else None
+    if ahead and moving:
+        v[0] = (0.0, 0.0)  # type: ignore[index]
+    return ObstacleSet.build(c, r, v, TRAFFIC if moving else KNOWN, 0, None, 0)
+
+
+def time_us(fn: Callable[[int], object], cycles: int) -> tuple[float, float]:
+    """Median and p99 of one call, microseconds (the call gets the cycle's time in usec)."""
+    for i in range(200):
+        fn(i * 4000)
+    samples = []
+    gc.disable()
+    try:
+        for i in range(cycles):
+            t0 = time.perf_counter_ns()
+            fn(i * 4000)
+            samples.append((time.perf_counter_ns() - t0) * 1e-3)
+    finally:
+        gc.enable()
+    samples.sort()
+    return statistics.median(samples), samples[min(len(samples) - 1, int(0.99 * len(samples)))]
+
+
+def cost_section(args: argparse.Namespace) -> None:
+    params = AvoidanceParams()
+    print("Per-cycle cost of ODA + OAA (Avoider.update), microseconds; goal <= 100 us at 100 obstacles")
+    print(f"{'obstacles':>9} | {'clear med':>9} {'p99':>7} | {'active med':>10} {'p99':>7} | "
+          f"{'movers med':>10} {'p99':>7} | {'detect med':>10} {'p99':>7}")  # fmt: skip
+    for n in COUNTS:
+        row = []
+        for ahead, moving in ((False, False), (True, False), (True, True)):
+            obs = field(n, args.seed, ahead, moving)
+            avoider = Avoider(params)
+            if ahead:
+                out = avoider.update(POSITION, VELOCITY, VELOCITY, obs, 0)
+                assert out.active, "the obstacle ahead must be engaged"
+            else:
+                assert detect(POSITION, VELOCITY, obs, params) is None, "the box must be clear"
+
+            def cycle(t_usec: int, avoider: Avoider = avoider, obs: ObstacleSet = obs) -> object:
+                return avoider.update(POSITION, VELOCITY, VELOCITY, obs, t_usec)
+
+            row.append(time_us(cycle, args.cycles))
+        obs = field(n, args.seed, True, False)
+        row.append(time_us(lambda t_usec, obs=obs: detect(POSITION, VELOCITY, obs, params, VELOCITY, -1, t_usec),
+                           args.cycles))  # fmt: skip
+        print(f"{n:>9} | " + " | ".join(f"{m:>9.1f} {p:>7.1f}" + (" " if i else "") for i, (m, p) in enumerate(row)))
+    print()
+
+
+SECTIONS: list[Callable[[argparse.Namespace], None]] = [cost_section]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=20000, help="timed calls per case")
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+    for section in SECTIONS:
+        section(args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,289 @@
+"""``ruav-sim SCENARIO``: a whole scenario flown by separate processes, as on the bench (DESIGN.md section 5).
+
+It starts ``ruav-plant`` and one ``ruav-fcc`` per vehicle over ptys, and plays the ground station through the
+``gcs`` library over UDP: each vehicle gets its mission (take-off, the scenario's waypoints at its speed, a landing
+at the last one) and the known obstacles as its fence (circle exclusions), is armed and started. The plant is held
+at ``SETUP_AT_S`` of simulated time while this happens, so in lockstep the run depends on the seed alone. It then
+waits until every vehicle has landed (or ``--duration-s`` of simulated time passes), and writes into OUT:
+``summary.json`` (DESIGN.md section 5's keys), one tlog per vehicle, the plant's truth log, and the figures
+(trajectories, and altitude, yaw rate, pitch and roll against time). It exits 1 when a vehicle collided or did not
+complete its mission, 2 on a setup error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import gcs
+from gcs import items as gi
+from hil_bridge.geo import LocalFrame
+from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario
+from tools.figures import draw
+
+SETUP_AT_S = 6.0  # simulated time at which missions are set up: the estimators have converged by then
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass(frozen=True, slots=True)
+class SimOptions:
+    model: str = "heli"
+    lockstep: bool = True
+    duration_s: float = 400.0  # simulated seconds at most
+    extra_gcs: tuple[str, ...] = ()
+    avoidance: bool = True
+    quiet: bool = False
+    wall_timeout_s: float = 900.0
+
+
+def mission_for(spec: VehicleSpec, frame: LocalFrame) -> list[gi.MissionItem]:
+    start = frame.to_geodetic(spec.start_ne_m[0], spec.start_ne_m[1], 0.0)
+    first_alt = spec.waypoints_ne_alt_m[0][2]
+    items = [gi.takeoff(first_alt, start.lat_deg, start.lon_deg), gi.change_speed(spec.speed_m_s)]
+    for n, e, alt in spec.waypoints_ne_alt_m:
+        p = frame.to_geodetic(n, e, 0.0)
+        items.append(gi.waypoint(p.lat_deg, p.lon_deg, alt))
+    last = frame.to_geodetic(spec.waypoints_ne_alt_m[-1][0], spec.waypoints_ne_alt_m[-1][1], 0.0)
+    items.append(gi.land(last.lat_deg, last.lon_deg))
+    return items
+
+
+def fence_for(scenario: Scenario, frame: LocalFrame) -> list[gi.MissionItem]:
+    """The obstacles on the map: the static ones marked known (the others are for the sensors to find)."""
+    out = []
+    for obs in scenario.static_obstacles:
+        if obs.known:
+            p = frame.to_geodetic(obs.center_ne_m[0], obs.center_ne_m[1], 0.0)
+            out.append(gi.fence_circle(p.lat_deg, p.lon_deg, obs.radius_m, inclusion=False))
+    return out
+
+
+class _Lines:
+    """A process's output lines, collected by a thread (so waiting on one never blocks the other)."""
+
+    def __init__(self, stream, echo: bool = False) -> None:
+        self.lines: list[str] = []
+        self._echo = echo
+        self._thread = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream) -> None:
+        for line in iter(stream.readline, ""):
+            self.lines.append(line.rstrip("\n"))
+
+    def has(self, text: str) -> bool:
+        return any(text in line for line in self.lines)
+
+
+def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> dict:
+    """Fly a scenario; the summary (also written to OUT/summary.json)."""
+    scenario = load_scenario(scenario_path)
+    out.mkdir(parents=True, exist_ok=True)
+    frame = LocalFrame(scenario.home)
+    sysids = [v.sysid for v in scenario.vehicles]
+    wall0 = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="ruav-sim-") as pty_dir:
+        plant_cmd = [sys.executable, "-m", "plant", "--scenario", str(scenario_path), "--pty-dir", pty_dir,
+                     "--model", options.model, "--truth-log", str(out / "truth.npz"),
+                     "--summary-json", str(out / "plant_summary.json"), "--pause-at-s", str(SETUP_AT_S),
+                     "--duration-s", str(options.duration_s)]  # fmt: skip
+        if not options.lockstep:
+            plant_cmd.append("--realtime")
+        plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr)
+        fccs: dict[int, subprocess.Popen[str]] = {}
+        links: dict[int, gcs.Link] = {}
+        try:
+            _wait(lambda: all((Path(pty_dir) / f"veh{s}").exists() for s in sysids) or plant.poll() is not None,
+                  30.0, "the plant's ptys")  # fmt: skip
+            if plant.poll() is not None:
+                raise SetupError(f"ruav-plant exited: {' '.join(plant_err.lines)[-300:]}")
+            params = out / "fcc_params.parm"
+            params.write_text(f"OA_ENABLE {1 if options.avoidance else 0}\n")
+            for s in sysids:
+                port = free_udp_port()
+                cmd = [sys.executable, "-m", "fcc", "--hil", f"{pty_dir}/veh{s}", "--sysid", str(s),
+                       "--gcs", f"udpout:127.0.0.1:{port}", "--tlog", str(out / f"veh{s}.tlog"),
+                       "--params", str(params)]  # fmt: skip
+                for url in options.extra_gcs:
+                    cmd += ["--gcs", url]
+                log = open(out / f"fcc{s}.log", "w")  # noqa: SIM115 - the process owns it until it exits
+                fccs[s] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
+                links[s] = gcs.connect(f"udpin:127.0.0.1:{port}")
+            _wait(lambda: plant_out.has("paused at") or plant.poll() is not None, 120.0, "the plant's set-up pause")
+            if plant.poll() is not None:
+                raise SetupError(f"ruav-plant exited: {' '.join(plant_err.lines)[-300:]}")
+            vehicles = {}
+            for spec in scenario.vehicles:
+                v = links[spec.sysid].wait_vehicle(spec.sysid, timeout_s=30.0)
+                v.upload_mission(mission_for(spec, frame))
+                v.upload_fence(fence_for(scenario, frame))
+                ack = v.arm()
+                if not ack.accepted:
+                    raise SetupError(f"veh{spec.sysid} refused to arm: {ack.result_name}")
+                ack = v.start_mission()
+                if not ack.accepted:
+                    raise SetupError(f"veh{spec.sysid} refused the mission: {ack.result_name}")
+                vehicles[spec.sysid] = v
+            plant.send_signal(signal.SIGUSR1)
+            complete = _fly(vehicles, {s.sysid: len(mission_for(s, frame)) for s in scenario.vehicles}, plant,
+                            options)  # fmt: skip
+        finally:
+            if plant.poll() is None:
+                plant.send_signal(signal.SIGINT)
+            try:
+                plant.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                plant.kill()
+            for p in fccs.values():
+                try:
+                    p.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+            for link in links.values():
+                link.close()
+    wall_s = time.monotonic() - wall0
+    plant_summary = json.loads((out / "plant_summary.json").read_text())
+    summary = _summary(plant_summary, complete, wall_s)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    summary["figures"] = [str(p) for p in draw(out / "truth.npz", scenario, out)]
+    return summary
+
+
+class SetupError(RuntimeError):
+    pass
+
+
+def _wait(done, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not done():
+        if time.monotonic() > deadline:
+            raise SetupError(f"timed out waiting for {what}")
+        time.sleep(0.05)
+
+
+def _fly(vehicles: dict[int, gcs.Vehicle], n_items: dict[int, int], plant: subprocess.Popen[str],
+         options: SimOptions) -> dict[int, bool]:  # fmt: skip
+    """Wait until every vehicle has landed after its mission (or the plant's run ends); who completed it."""
+    deadline = time.monotonic() + options.wall_timeout_s
+    next_print = 0.0
+    while time.monotonic() < deadline and plant.poll() is None:
+        states = {s: v.state for s, v in vehicles.items()}
+        done = {s: st.mission.last_reached == n_items[s] - 1 and not st.armed for s, st in states.items()}
+        if all(done.values()):
+            break
+        if not options.quiet and time.monotonic() >= next_print:
+            next_print = time.monotonic() + 1.0
+            parts = []
+            for s, st in states.items():
+                pos = st.position
+                alt = f"{pos.relative_alt_m:5.1f} m" if pos is not None else "  -  "
+                reached = st.mission.last_reached
+                parts.append(f"veh{s} {st.mode_name:7s} {alt} "
+                             f"item {'-' if reached is None else reached}/{n_items[s] - 1}")  # fmt: skip
+            t = max((st.position.time_boot_ms * 1e-3 for st in states.values() if st.position is not None),
+                    default=0.0)
+            print(f"\r  t={t:6.1f} s  " + "   ".join(parts), end="", flush=True)
+        time.sleep(0.1)
+    if not options.quiet:
+        print()
+    return {s: v.state.mission.last_reached == n_items[s] - 1 and not v.state.armed for s, v in vehicles.items()}
+
+
+def _summary(plant: dict, complete: dict[int, bool], wall_s: float) -> dict:
+    vehicles = []
+    for v in plant["vehicles"]:
+        vehicles.append({
+            "sysid": v["sysid"],
+            "mission_complete": bool(complete.get(v["sysid"], False)),
+            "collisions": v["collisions"],
+            "min_clearance_m": v["min_clearance_m"],
+            "path_length_m": v["path_length_m"],
+            "planned_length_m": v["planned_length_m"],
+            "flight_time_s": v["flight_time_s"],
+        })
+    sim_s = plant["sim_time_s"]
+    return {
+        "scenario": plant["scenario"],
+        "vehicles": vehicles,
+        "collisions": plant["collisions"],
+        "min_separation_m": plant["min_separation_m"],
+        "sim_time_s": sim_s,
+        "wall_time_s": round(wall_s, 3),
+        "real_time_factor": round(sim_s / wall_s, 3) if wall_s > 0 else None,
+    }
+
+
+def verdict(summary: dict, margin_m: float = 1.0) -> list[str]:
+    """What went wrong in a run ([] when nothing did)."""
+    problems = []
+    for v in summary["vehicles"]:
+        if not v["mission_complete"]:
+            problems.append(f"veh{v['sysid']} did not complete its mission")
+        if v["collisions"]:
+            problems.append(f"veh{v['sysid']} collided {v['collisions']} time(s)")
+        clearance = v["min_clearance_m"]
+        if clearance is not None and clearance < margin_m:
+            problems.append(f"veh{v['sysid']} came within {clearance:.2f} m (margin {margin_m} m)")
+    return problems
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="ruav-sim", description=__doc__.splitlines()[0])
+    p.add_argument("scenario", type=Path, help="a scenario TOML file (scenarios/)")
+    p.add_argument("--model", choices=["heli"], default="heli")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help="(default)")
+    mode.add_argument("--realtime", dest="lockstep", action="store_false")
+    p.add_argument("--duration-s", type=float, default=400.0, help="simulated seconds at most (default 400)")
+    p.add_argument("--out", type=Path, help="output directory (default out/SCENARIO)")
+    p.add_argument("--gcs", action="append", default=[], metavar="URL",
+                   help="also send each FCC's telemetry here, e.g. udpout:127.0.0.1:14550 for QGroundControl")
+    p.add_argument("--no-avoidance", action="store_true", help="fly with the steering behaviours off")
+    args = p.parse_args(argv)
+    if not args.scenario.exists():
+        print(f"ruav-sim: {args.scenario}: no such file", file=sys.stderr)
+        return 2
+    out = args.out or Path("out") / args.scenario.stem
+    opts = SimOptions(model=args.model, lockstep=args.lockstep, duration_s=args.duration_s,
+                      extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance)  # fmt: skip
+    print(f"ruav-sim: {args.scenario} -> {out}/", flush=True)
+    try:
+        summary = run(args.scenario, out, opts)
+    except (ScenarioError, SetupError, gcs.GcsError) as exc:
+        print(f"ruav-sim: {exc}", file=sys.stderr)
+        return 2
+    for v in summary["vehicles"]:
+        clearance = v["min_clearance_m"]
+        print(f"  veh{v['sysid']}: mission {'complete' if v['mission_complete'] else 'NOT complete'}, "
+              f"collisions {v['collisions']}, min clearance "
+              f"{'-' if clearance is None else f'{clearance:.2f} m'}, path {v['path_length_m']:.0f} m "
+              f"(planned {v['planned_length_m']:.0f} m), flight {v['flight_time_s']:.0f} s")  # fmt: skip
+    sep = summary["min_separation_m"]
+    print(f"  run: collisions {summary['collisions']}, min separation {'-' if sep is None else f'{sep:.2f} m'}, "
+          f"sim {summary['sim_time_s']:.0f} s in {summary['wall_time_s']:.0f} s wall "
+          f"(RTF {summary['real_time_factor']})")  # fmt: skip
+    print(f"  summary: {out / 'summary.json'}; figures: {', '.join(summary['figures'])}")
+    problems = verdict(summary)
+    for problem in problems:
+        print(f"ruav-sim: {problem}", file=sys.stderr)
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
