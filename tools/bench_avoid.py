@@ -90,7 +90,31 @@ def cost_section(args: argparse.Namespace) -> None:
     print()
 
 
-SECTIONS: list[Callable[[argparse.Namespace], None]] = [cost_section]
+def scenario_section(args: argparse.Namespace) -> None:
+    """Every shipped scenario through ruav-sim (processes over ptys, lockstep): the run's figures, one table."""
+    import tempfile
+    from pathlib import Path
+
+    from tools.sim import SimOptions, run
+
+    scenarios = sorted(Path(__file__).resolve().parent.parent.joinpath("scenarios").glob("*.toml"))
+    print()
+    print("Scenarios (ruav-sim, lockstep; clearance to obstacle surfaces and other vehicles, radii subtracted)")
+    print(f"{'scenario':<16} {'veh':>3} {'complete':>8} {'coll':>4} {'min clear m':>11} {'path/plan':>9} "
+          f"{'flight s':>8} | {'sim s':>6} {'wall s':>6} {'RTF':>5}")  # fmt: skip
+    for path in scenarios:
+        with tempfile.TemporaryDirectory() as out:
+            summary = run(path, Path(out), SimOptions(quiet=True))
+        for i, v in enumerate(summary["vehicles"]):
+            clearance = "-" if v["min_clearance_m"] is None else f"{v['min_clearance_m']:.2f}"
+            ratio = v["path_length_m"] / v["planned_length_m"] if v["planned_length_m"] else float("nan")
+            run_cols = (f"{summary['sim_time_s']:6.0f} {summary['wall_time_s']:6.0f} {summary['real_time_factor']:5.2f}"
+                        if i == 0 else "")  # fmt: skip
+            print(f"{path.stem if i == 0 else '':<16} {v['sysid']:>3} {str(v['mission_complete']):>8} "
+                  f"{v['collisions']:>4} {clearance:>11} {ratio:>9.3f} {v['flight_time_s']:>8.0f} | {run_cols}")
+
+
+SECTIONS: list[Callable[[argparse.Namespace], None]] = [cost_section, scenario_section]
 
 
 def main() -> None:
