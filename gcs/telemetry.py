@@ -164,6 +164,7 @@ class _Vehicle:
     reached: deque[int] = field(default_factory=lambda: deque(maxlen=REACHED_KEPT))
     texts: deque[StatusText] = field(default_factory=lambda: deque(maxlen=STATUSTEXT_KEPT))
     errors_comm: int | None = None
+    latest: dict[str, mavlink.MAVLink_message] = field(default_factory=dict)  # the last message of each type
 
 
 class TelemetryWatcher:
@@ -179,6 +180,12 @@ class TelemetryWatcher:
 
     def knows(self, sysid: int) -> bool:
         return sysid in self._vehicles
+
+    def latest(self, sysid: int, kind: str) -> mavlink.MAVLink_message | None:
+        """The last message of type ``kind`` (``"HEARTBEAT"``, ``"GLOBAL_POSITION_INT"``...) from ``sysid``."""
+        with self.changed:
+            v = self._vehicles.get(sysid)
+            return None if v is None else v.latest.get(kind)
 
     def snapshot(self, sysid: int) -> VehicleState | None:
         with self.changed:
@@ -203,17 +210,21 @@ class TelemetryWatcher:
                     return
                 now = time.monotonic()
                 if v is None:
-                    self._vehicles[sysid] = _Vehicle(sysid, m.get_srcComponent(), m, now)
+                    v = self._vehicles[sysid] = _Vehicle(sysid, m.get_srcComponent(), m, now)
+                    v.latest[kind] = m
                 elif m.get_srcComponent() == v.compid or m.get_srcComponent() == M.MAV_COMP_ID_AUTOPILOT1:
                     v.compid = m.get_srcComponent()  # the autopilot's component wins over others of the system
                     v.heartbeat, v.heartbeat_s = m, now
                     v.heartbeats += 1
+                    v.latest[kind] = m
                 else:
                     return
                 self.changed.notify_all()
                 return
             if v is None:
                 return
+            if m.get_srcComponent() == v.compid:
+                v.latest[kind] = m
             if kind == "GLOBAL_POSITION_INT":
                 v.position = Position(m.lat * 1e-7, m.lon * 1e-7, m.alt * 1e-3, m.relative_alt * 1e-3, m.vx * 0.01,
                                       m.vy * 0.01, m.vz * 0.01, None if m.hdg == 65535 else m.hdg * 0.01,

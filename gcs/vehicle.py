@@ -62,6 +62,10 @@ class Vehicle:
             with cond:
                 cond.wait(min(left, 0.5))
 
+    def latest(self, kind: str) -> mavlink.MAVLink_message | None:
+        """The vehicle's last message of this type (``"HEARTBEAT"``, ``"GLOBAL_POSITION_INT"``, ...), or None."""
+        return self.link.telemetry.latest(self.sysid, kind)
+
     def messages(self, types: Iterable[str]) -> Subscription:
         """A subscription to this vehicle's messages of these types (use as a context manager)."""
         return self.link.subscribe_types(types, self.sysid)

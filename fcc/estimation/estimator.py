@@ -28,6 +28,7 @@ MAX_MAG_GAUSS = 4.0
 PRESSURE_RANGE_HPA = (300.0, 1100.0)
 GPS_ACCEL_TAU_S = 0.3  # low-pass of the GPS-derived acceleration (velocity noise differentiated is loud)
 MAX_DT_S = 0.1  # a longer gap between samples is a restart of integration, not one step
+LANDED_MAX_HEIGHT_M = 0.7  # above the start height: higher than this the vehicle is flying, however still
 
 
 @dataclass(frozen=True, slots=True)
@@ -211,8 +212,11 @@ class Estimator:
     def _landed(self, now_usec: int) -> bool:
         v = self.nav.velocity_ned_m_s
         rates = self.attitude.last_rates_rad_s
+        # Still is not enough (a steady hover is still): it must also be near the ground, taken as the height
+        # where the FCC started (no terrain data: flat ground, as in the plant's world).
         still = (
-            abs(v[2]) < 0.3
+            self.nav.position_ned_m[2] > -LANDED_MAX_HEIGHT_M
+            and abs(v[2]) < 0.3
             and math.hypot(v[0], v[1]) < 0.5
             and math.sqrt(rates[0] ** 2 + rates[1] ** 2 + rates[2] ** 2) < 0.15
         )

@@ -49,6 +49,9 @@ def test_take_off_to_10_m_and_hold_for_30_s() -> None:
     assert height_error.max() < 0.5
     assert drift.max() < 2.0, "position hold keeps it near the take-off point (GPS error wanders ~0.4 m)"
     assert fc.commander.armed and fc.mode == FlightMode.HOLD
+    assert not fc.nav.on_ground, "a steady hover is still, but not landed"
+    assert fc.commander.disarm() == mavlink.MAV_RESULT_DENIED, "no disarm in flight without force"
+    assert fc.commander.armed
 
 
 def test_square_every_corner_reached(square_flight: InProcessFlight) -> None:

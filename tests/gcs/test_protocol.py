@@ -42,6 +42,8 @@ def pair() -> Iterator[tuple[InProcessVehicle, gcs.Link, gcs.Vehicle]]:
 def test_upload_download_and_clear_each_plan_type(pair) -> None:
     veh, link, v = pair
     assert v.state.mode_name == "STANDBY" and not v.state.armed
+    hb = v.latest("HEARTBEAT")
+    assert hb is not None and hb.type == M.MAV_TYPE_HELICOPTER and hb.custom_mode == 1
     fence = (*it.fence_polygon([(LAT, LON), (LAT + 1e-3, LON), (LAT, LON + 1e-3)], inclusion=True),
              it.fence_circle(LAT + 2e-4, LON, 3.0, inclusion=False))  # fmt: skip
     rally = (it.rally_point(LAT - 1e-4, LON, 15.0),)
