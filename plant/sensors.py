@@ -26,6 +26,7 @@ import numpy as np
 
 from hil_bridge.contract import FIELDS_ALL, GpsFix, SensorSample
 from hil_bridge.geo import LocalFrame
+from plant.dynamics.heli import rotate_ned_to_body
 from plant.dynamics.state import RotorcraftState, Vec3
 
 STANDARD_GRAVITY_M_S2 = 9.80665
@@ -157,16 +158,7 @@ def isa_altitude_m(pressure_pa: float, params: BaroParams | None = None) -> floa
 
 def ned_to_body(q: tuple[float, float, float, float], vec_ned: Vec3) -> Vec3:
     """Rotate an NED vector into body FRD axes by the inverse of the body -> NED quaternion q (scalar first)."""
-    qw, qx, qy, qz = q
-    vn, ve, vd = vec_ned
-    xx, yy, zz = qx * qx, qy * qy, qz * qz
-    xy, xz, yz = qx * qy, qx * qz, qy * qz
-    wx, wy, wz = qw * qx, qw * qy, qw * qz
-    return (
-        (1.0 - 2.0 * (yy + zz)) * vn + 2.0 * (xy + wz) * ve + 2.0 * (xz - wy) * vd,
-        2.0 * (xy - wz) * vn + (1.0 - 2.0 * (xx + zz)) * ve + 2.0 * (yz + wx) * vd,
-        2.0 * (xz + wy) * vn + 2.0 * (yz - wx) * ve + (1.0 - 2.0 * (xx + yy)) * vd,
-    )
+    return rotate_ned_to_body(q, vec_ned)
 
 
 def _gauss_markov_coefficients(sigma_rw: float, tau_s: float, dt_s: float) -> tuple[float, float]:

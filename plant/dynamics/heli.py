@@ -214,7 +214,7 @@ def _level_quat(q: Sequence[float]) -> tuple[float, float, float, float]:
     return (math.cos(half), 0.0, 0.0, math.sin(half))
 
 
-def _to_body(q: Sequence[float], vec: Sequence[float]) -> Vec3:
+def rotate_ned_to_body(q: Sequence[float], vec: Sequence[float]) -> Vec3:
     """Rotate an NED vector into body axes (R^T vec)."""
     qw, qx, qy, qz = q
     vn, ve, vd = vec
@@ -325,13 +325,13 @@ class SmallHelicopter:
     def _evaluate(self, state: RotorcraftState, controls: RotorControls) -> tuple[_AeroOut, Vec3]:
         controls, _ = sanitize_controls(controls)
         th = blade_pitch_rad(self.params, controls)
-        u, v, w = _to_body(state.attitude_q, state.velocity_ned_m_s)
+        u, v, w = rotate_ned_to_body(state.attitude_q, state.velocity_ned_m_s)
         pr, qr, rr = state.body_rates_frd_rad_s
         out = self._aero(
             u, v, w, pr, qr, rr, *state.flapping_rad, state.inflow_m_s / self._vt, state.tail_inflow_m_s / self._vt_t,
             *th,
         )  # fmt: skip
-        return out, _to_body(state.attitude_q, (0.0, 0.0, self._g))
+        return out, rotate_ned_to_body(state.attitude_q, (0.0, 0.0, self._g))
 
     def specific_force_frd_m_s2(self, state: RotorcraftState, controls: RotorControls) -> Vec3:
         """What an ideal accelerometer at the CG reads: (total force - gravity) / m in body axes.
