@@ -21,9 +21,7 @@ numpy expression over all of them; the chosen obstacle is then worked out in pla
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -95,26 +93,6 @@ class AvoidanceOutput:
     side: int = 0  # RIGHT, LEFT, or 0 (inactive, or braking because both sides are blocked)
     braking: bool = False
     detection: Detection | None = None
-
-
-def _maker(cls: type) -> Callable[..., Any]:
-    """A fast constructor of a frozen slots dataclass: positional values in field order, set through the slot
-    descriptors. The generated __init__ of a frozen dataclass costs about 0.3 us a field in CPython 3.11
-    (object.__setattr__ per field), too much for results built every 4 ms cycle; the instances are the same."""
-    setters = tuple(cls.__dict__[f.name].__set__ for f in fields(cls))
-    new = object.__new__
-
-    def make(*values: Any) -> Any:
-        obj = new(cls)
-        for set_, v in zip(setters, values, strict=True):
-            set_(obj, v)
-        return obj
-
-    return make
-
-
-_new_detection = _maker(Detection)
-_new_output = _maker(AvoidanceOutput)
 
 
 # --- ODA --------------------------------------------------------------------------------------------------------
@@ -221,9 +199,26 @@ def _engage(obstacles: ObstacleSet, k: int, zp: complex, w: complex, zk: complex
     t_ca = min(max(cx / rs, 0.0), l_d / rs) if rs > 1e-9 else 0.0  # OpenSteer: -(dp . dv) / |dv|^2
     at_tca = zk + vo * t_ca
     in_box = rs > 1e-9 and cx >= 0.0 and abs(cy) < e and abs(d) < l_d + r
-    return _new_detection(k, cx, cy, e, l_d, x_ip, (u.real, u.imag), (rv.real, rv.imag), (zk.real, zk.imag), r,
-                          (vo.real, vo.imag), abs(vo) > p.moving_speed_m_s, _natural_side(cy, e, vo, w, p), t_ca,
-                          (at_tca.real, at_tca.imag), in_box, obstacles.source.item(k), obstacles.ids.item(k))
+    return Detection(
+        index=k,
+        c_x_m=cx,
+        c_y_m=cy,
+        e_br_m=e,
+        l_d_m=l_d,
+        x_ip_m=x_ip,
+        direction_ne=(u.real, u.imag),
+        relative_velocity_ne_m_s=(rv.real, rv.imag),
+        center_ne_m=(zk.real, zk.imag),
+        radius_m=r,
+        obstacle_velocity_ne_m_s=(vo.real, vo.imag),
+        moving=abs(vo) > p.moving_speed_m_s,
+        side=_natural_side(cy, e, vo, w, p),
+        t_ca_s=t_ca,
+        center_at_tca_ne_m=(at_tca.real, at_tca.imag),
+        in_box=in_box,
+        source=obstacles.source.item(k),
+        id=obstacles.ids.item(k),
+    )
 
 
 def detect(
@@ -505,7 +500,15 @@ class Avoider:
         if not p.enabled or len(obstacles) == 0:
             if self._held is not None:
                 self.reset()
-            return _new_output(desired_velocity_ne_m_s, False, None, -1, 0, False, None)
+            return AvoidanceOutput(
+                velocity_ne_m_s=desired_velocity_ne_m_s,
+                active=False,
+                target_ne_m=None,
+                obstacle_index=-1,
+                side=0,
+                braking=False,
+                detection=None,
+            )
         w = _own_velocity(velocity_ne_m_s, desired_velocity_ne_m_s, p)
         zp = complex(position_ne_m[0], position_ne_m[1])
         z = _centers(obstacles, now_usec)
@@ -530,14 +533,30 @@ class Avoider:
         elif held is not None:
             cur, side = held, self._side
         else:
-            return _new_output(desired_velocity_ne_m_s, False, None, -1, 0, False, None)
+            return AvoidanceOutput(
+                velocity_ne_m_s=desired_velocity_ne_m_s,
+                active=False,
+                target_ne_m=None,
+                obstacle_index=-1,
+                side=0,
+                braking=False,
+                detection=None,
+            )
         self._hint = cur.index
         vmax = p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s
         desired = complex(desired_velocity_ne_m_s[0], desired_velocity_ne_m_s[1])
         side = _choose_side(zp, cur, obstacles, p, side, max(abs(desired), p.hover_speed_m_s), d)
         if side == 0:  # both ways around blocked: brake
             self._side = cur.side
-            return _new_output((0.0, 0.0), True, None, cur.index, 0, True, cur)
+            return AvoidanceOutput(
+                velocity_ne_m_s=(0.0, 0.0),
+                active=True,
+                target_ne_m=None,
+                obstacle_index=cur.index,
+                side=0,
+                braking=True,
+                detection=cur,
+            )
         self._side = side
         t_rel = _waypoint_rel(zp, cur, p, side)
         v = _tangent_velocity(t_rel, cur, desired, vmax)
@@ -545,4 +564,12 @@ class Avoider:
             v += _force(cur, p, side)
         v = _limit(v, vmax)
         wp = _to_ground(zp, cur, t_rel)
-        return _new_output((v.real, v.imag), True, (wp.real, wp.imag), cur.index, side, False, cur)
+        return AvoidanceOutput(
+            velocity_ne_m_s=(v.real, v.imag),
+            active=True,
+            target_ne_m=(wp.real, wp.imag),
+            obstacle_index=cur.index,
+            side=side,
+            braking=False,
+            detection=cur,
+        )
