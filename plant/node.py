@@ -217,7 +217,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="ruav-plant", description=__doc__.splitlines()[0])
     p.add_argument("--vehicles", type=int, help="number of vehicles (default: the scenario's, or 1)")
     p.add_argument("--pty-dir", type=Path, required=True, help="where to link the FCC ends: DIR/veh1 .. DIR/vehN")
-    p.add_argument("--model", choices=["heli"], default="heli", help="the dynamics model (default: heli)")
+    p.add_argument("--model", choices=["heli", "jsbsim"], default="heli", help="the dynamics model (default: heli)")
     p.add_argument("--scenario", type=Path, help="a scenario TOML file (DESIGN.md section 5)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help="(default)")
@@ -247,7 +247,16 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     seed = args.seed if args.seed is not None else scenario.seed
-    sim = Simulation(scenario, rate_hz=args.rate_hz, seed=seed)
+    if args.model == "jsbsim":
+        from plant.dynamics.jsbsim_model import JSBSimHelicopter, JSBSimModelError
+
+        try:
+            sim = Simulation(scenario, rate_hz=args.rate_hz, seed=seed, model=JSBSimHelicopter())
+        except JSBSimModelError as exc:
+            print(f"ruav-plant: {exc}", file=sys.stderr)
+            return 2
+    else:
+        sim = Simulation(scenario, rate_hz=args.rate_hz, seed=seed)
     options = PlantOptions(
         pty_dir=args.pty_dir, lockstep=args.lockstep, rate_hz=args.rate_hz, baud=args.baud, paced=args.paced,
         seed=seed, duration_s=args.duration_s, answer_timeout_s=args.answer_timeout_s, truth_log=args.truth_log,

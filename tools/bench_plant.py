@@ -109,6 +109,10 @@ def main() -> None:
         model.step(start, wiggle(trim, k), DT_S)
     bench_single(model, trim, start, args.steps)
     bench_fleet(model, trim, start, args.seconds)
+    print("JSBSim backend (rigid body and skids in JSBSim at 2 ms, rotor loads from the same equations)")
+    from plant.dynamics.jsbsim_model import JSBSimHelicopter
+
+    bench_single(JSBSimHelicopter(), trim, start, max(1, args.steps // 5))  # type: ignore[arg-type]
 
 
 if __name__ == "__main__":

@@ -245,7 +245,7 @@ def verdict(summary: dict, margin_m: float = 1.0) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="ruav-sim", description=__doc__.splitlines()[0])
     p.add_argument("scenario", type=Path, help="a scenario TOML file (scenarios/)")
-    p.add_argument("--model", choices=["heli"], default="heli")
+    p.add_argument("--model", choices=["heli", "jsbsim"], default="heli")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help="(default)")
     mode.add_argument("--realtime", dest="lockstep", action="store_false")

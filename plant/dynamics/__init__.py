@@ -11,7 +11,7 @@ from plant.dynamics.state import Quat, RotorControls, RotorcraftState, Vec3
 
 
 class Dynamics(Protocol):
-    """What the plant's world steps. Implementations: `SmallHelicopter` (custom model), later a JSBSim adapter."""
+    """What the plant's world steps. Implementations: `SmallHelicopter` (custom model), `JSBSimHelicopter`."""
 
     @property
     def vehicle_radius_m(self) -> float:
@@ -19,7 +19,11 @@ class Dynamics(Protocol):
         ...
 
     def step(self, state: RotorcraftState, controls: RotorControls, dt_s: float) -> RotorcraftState:
-        """The state dt_s later with the controls held. Pure: no mutation, no I/O, no globals.
+        """The state dt_s later with the controls held; no mutation of the arguments, no I/O, no globals.
+
+        `SmallHelicopter.step` is a pure function. `JSBSimHelicopter` keeps one JSBSim instance per vehicle
+        (JSBSim is stateful): deterministic for a given sequence of calls, and a state it did not return itself
+        re-initializes an instance from that state.
 
         Controls are sanitized inside (NaN -> neutral, clamped to [-1, 1]); call `sanitize_controls` first to count.
         """
