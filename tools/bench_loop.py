@@ -34,11 +34,11 @@ def free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def fly(seconds: float, realtime: bool) -> tuple[str, str]:
+def fly(seconds: float, realtime: bool, model: str = "heli") -> tuple[str, str]:
     """Run plant + FCC for ``seconds`` of wall time with the vehicle hovering; the two summary lines."""
     with tempfile.TemporaryDirectory(prefix="ruav-bench-") as tmp:
         port = free_udp_port()
-        plant = subprocess.Popen([sys.executable, "-m", "plant", "--pty-dir", tmp, "--vehicles", "1",
+        plant = subprocess.Popen([sys.executable, "-m", "plant", "--pty-dir", tmp, "--vehicles", "1", "--model", model,
                                   *(["--realtime"] if realtime else [])],
                                  stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)  # fmt: skip
         link = Path(tmp) / "veh1"
@@ -79,6 +79,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=40.0, help="wall seconds of lockstep flight")
     parser.add_argument("--realtime-seconds", type=float, default=20.0, help="wall seconds of real-time flight")
+    parser.add_argument("--jsbsim-seconds", type=float, default=20.0,
+                        help="wall seconds of lockstep flight on the JSBSim plant (0: skip)")
     args = parser.parse_args()
 
     plant_line, fcc_line = fly(args.seconds, realtime=False)
@@ -93,6 +95,12 @@ def main() -> None:
           f"{steps_per_s / raw.round_trips_per_s:.2f}")
     print(f"  plant: {plant_line}")
     print(f"  fcc:   {fcc_line}")
+    if args.jsbsim_seconds > 0:
+        jsb_plant, jsb_fcc = fly(args.jsbsim_seconds, realtime=False, model="jsbsim")
+        jsb_rtf = number(r"RTF ([\d.]+)", jsb_plant)
+        print(f"the same on the JSBSim plant (--model jsbsim): real-time factor {jsb_rtf:.2f} "
+              f"(custom model {rtf:.2f})")
+        print(f"  plant: {jsb_plant}")
     plant_line, fcc_line = fly(args.realtime_seconds, realtime=True)
     missed = number(r"missed (\d+)", plant_line)
     steps = number(r"(\d+) steps", plant_line)
