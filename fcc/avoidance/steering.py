@@ -500,15 +500,7 @@ class Avoider:
         if not p.enabled or len(obstacles) == 0:
             if self._held is not None:
                 self.reset()
-            return AvoidanceOutput(
-                velocity_ne_m_s=desired_velocity_ne_m_s,
-                active=False,
-                target_ne_m=None,
-                obstacle_index=-1,
-                side=0,
-                braking=False,
-                detection=None,
-            )
+            return AvoidanceOutput(velocity_ne_m_s=desired_velocity_ne_m_s)  # inactive: the guidance's command
         w = _own_velocity(velocity_ne_m_s, desired_velocity_ne_m_s, p)
         zp = complex(position_ne_m[0], position_ne_m[1])
         z = _centers(obstacles, now_usec)
@@ -533,15 +525,7 @@ class Avoider:
         elif held is not None:
             cur, side = held, self._side
         else:
-            return AvoidanceOutput(
-                velocity_ne_m_s=desired_velocity_ne_m_s,
-                active=False,
-                target_ne_m=None,
-                obstacle_index=-1,
-                side=0,
-                braking=False,
-                detection=None,
-            )
+            return AvoidanceOutput(velocity_ne_m_s=desired_velocity_ne_m_s)  # inactive: the guidance's command
         self._hint = cur.index
         vmax = p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s
         desired = complex(desired_velocity_ne_m_s[0], desired_velocity_ne_m_s[1])
