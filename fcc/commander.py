@@ -104,13 +104,6 @@ class Commander:
         self.avoider: Avoider | None = None
         self.picture: ObstacleSet | None = None
 
-    @property
-    def rtl_phase(self) -> str:
-        """'climb', 'return' or 'land' while in RTL ('' otherwise)."""
-        if self.mode == FlightMode.LAND and self._rtl_phase == "land":
-            return "land"
-        return self._rtl_phase if self.mode == FlightMode.RTL else ""
-
     # --- inputs from the node ---------------------------------------------------------------------------------
     def say(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
         self.events.append(Event(severity, text))

@@ -116,7 +116,8 @@ def run_lockstep(line: SerialEnd, steps: int, *, answer_timeout_s: float = 1.0, 
     while not server.connected:
         if time.monotonic() > deadline:
             raise TimeoutError(f"{line.name}: no answer within {connect_timeout_s} s")
-        server.step(synthetic_sample(k).time_usec, {1: [synthetic_sample(k)]}, wait=False)
+        sample = synthetic_sample(k)
+        server.step(sample.time_usec, {1: [sample]}, wait=False)
         k += 1
         line.wait_readable(0.02)  # the next step collects what arrives
     answered = mismatched = 0

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import os
 import signal
 import sys
 import time
@@ -147,9 +146,6 @@ class PlantNode:
                 last = state.last_answer
                 if last is None or last.time_usec < previous_step_usec:
                     self.missed_cycles[vid] = self.missed_cycles.get(vid, 0) + 1
-                    if os.environ.get("RUAV_PLANT_DEBUG"):
-                        print(f"ruav-plant: veh{vid} missed the cycle at t={previous_step_usec * 1e-6:.3f} s",
-                              file=sys.stderr)
 
     def _log_late(self, vid: int) -> None:
         now = time.monotonic()

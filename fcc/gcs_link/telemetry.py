@@ -128,7 +128,7 @@ def extended_sys_state(fc: FlightComputer) -> mavlink.MAVLink_extended_sys_state
         landed = M.MAV_LANDED_STATE_ON_GROUND
     elif cmd.mode == FlightMode.TAKEOFF:
         landed = M.MAV_LANDED_STATE_TAKEOFF
-    elif cmd.mode == FlightMode.LAND or (cmd.mode == FlightMode.RTL and cmd.rtl_phase == "land"):
+    elif cmd.mode == FlightMode.LAND:  # RTL ends by entering LAND
         landed = M.MAV_LANDED_STATE_LANDING
     else:
         landed = M.MAV_LANDED_STATE_IN_AIR
