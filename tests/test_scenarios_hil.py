@@ -22,7 +22,7 @@ SAFETY_MARGIN_M = 1.0  # DESIGN.md section 5's default
 
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda p: p.stem)
 def test_scenario_flies_clear_and_completes(scenario: Path, tmp_path: Path) -> None:
-    out = subprocess.run([sys.executable, "-m", "tools.sim", str(scenario), "--out", str(tmp_path)],
+    out = subprocess.run([sys.executable, "-m", "ruav_sim", str(scenario), "--out", str(tmp_path)],
                          capture_output=True, text=True, timeout=900)  # fmt: skip
     assert "Traceback" not in out.stderr, out.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())

@@ -95,7 +95,7 @@ def scenario_section(args: argparse.Namespace) -> None:
     import tempfile
     from pathlib import Path
 
-    from tools.sim import SimOptions, run
+    from ruav_sim.runner import SimOptions, run
 
     scenarios = sorted(Path(__file__).resolve().parent.parent.joinpath("scenarios").glob("*.toml"))
     print()

@@ -179,7 +179,7 @@ def test_paper_case2_on_the_jsbsim_plant(tmp_path: Path) -> None:
     import sys
 
     scenario = Path(__file__).resolve().parents[2] / "scenarios" / "paper_case2.toml"
-    out = subprocess.run([sys.executable, "-m", "tools.sim", str(scenario), "--model", "jsbsim", "--out",
+    out = subprocess.run([sys.executable, "-m", "ruav_sim", str(scenario), "--model", "jsbsim", "--out",
                           str(tmp_path)], capture_output=True, text=True, timeout=900)  # fmt: skip
     assert "Traceback" not in out.stderr, out.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())

@@ -28,7 +28,7 @@ import gcs
 from gcs import items as gi
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario
-from tools.figures import draw
+from ruav_sim.figures import draw
 
 SETUP_AT_S = 6.0  # simulated time at which missions are set up: the estimators have converged by then
 

@@ -1,7 +1,7 @@
 """The paper's figures from a run: trajectories with the obstacles to scale (its Fig. 7 and 9) and, per vehicle,
 altitude, yaw rate, pitch and roll against time (its Fig. 8 and 10). Drawn from the plant's truth log.
 
-    python -m tools.figures TRUTH.npz SCENARIO.toml OUT_DIR
+    python -m ruav_sim.figures TRUTH.npz SCENARIO.toml OUT_DIR
 """
 
 from __future__ import annotations

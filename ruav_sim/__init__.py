@@ -1,0 +1,1 @@
+"""The bench orchestrator: ``ruav-sim`` (a scenario flown by separate processes), its figures and summaries."""

@@ -1,0 +1,3 @@
+from ruav_sim.runner import main
+
+raise SystemExit(main())

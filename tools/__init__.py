@@ -1,1 +1,0 @@
-"""Scenario runs, benchmarks and figures: the pieces that may import every package."""
