@@ -23,6 +23,8 @@ from pymavlink.dialects.v20 import common as mavlink
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
 from hil_bridge.serial_line import LinkClosed, VirtualSerialLine
+from plant.flightgear.cli import add_flightgear_arguments, flightgear_config
+from plant.flightgear.sender import FlightGearConfig, FlightGearSender
 from plant.scenario import Scenario, ScenarioError, default_scenario, load_scenario
 from plant.simulation import Simulation
 from plant.truth_log import TruthLog
@@ -45,6 +47,7 @@ class PlantOptions:
     truth_log_rate_hz: float = 50.0
     pause_at_s: float | None = None  # hold simulated time at this instant until SIGUSR1
     summary_json: Path | None = None  # the run's clearances, collisions and paths, written on exit
+    flightgear: FlightGearConfig | None = None  # live FlightGear output (docs/flightgear.md)
 
 
 class PlantNode:
@@ -66,6 +69,8 @@ class PlantNode:
         self.missed_cycles: dict[int, int] = {}
         self._last_late_log: dict[int, float] = {}
         self.log = TruthLog(options.truth_log, options.truth_log_rate_hz) if options.truth_log else None
+        self.flightgear = (FlightGearSender(options.flightgear, sim.frame, [v.sysid for v in sim.vehicles])
+                           if options.flightgear else None)  # fmt: skip
 
     def link_path(self, sysid: int) -> Path:
         return self.options.pty_dir / f"veh{sysid}"
@@ -108,6 +113,8 @@ class PlantNode:
                 print(f"ruav-plant: veh{vid}: link closed", file=sys.stderr)
             if self.log is not None:
                 self.log.record(sim.truth())
+            if self.flightgear is not None and self.flightgear.wants_snapshot:
+                self.flightgear.offer(sim.truth())  # the sender's thread does the I/O, at its own rate
             sim.run_step(commands)
 
     def _restart(self) -> Simulation:
@@ -203,6 +210,8 @@ class PlantNode:
         }
 
     def close(self) -> None:
+        if self.flightgear is not None:
+            self.flightgear.close()
         if self.log is not None:
             self.log.close()
         for line in self.lines.values():
@@ -228,6 +237,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--summary-json", type=Path, help="write the run's clearances, collisions and paths here on exit")
     p.add_argument("--pause-at-s", type=float, help="hold simulated time at this instant until SIGUSR1 (for a GCS "
                    "to set up missions at a deterministic instant)")
+    add_flightgear_arguments(p)
     return p.parse_args(argv)
 
 
@@ -256,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
     options = PlantOptions(
         pty_dir=args.pty_dir, lockstep=args.lockstep, rate_hz=args.rate_hz, baud=args.baud, paced=args.paced,
         seed=seed, duration_s=args.duration_s, answer_timeout_s=args.answer_timeout_s, truth_log=args.truth_log,
-        pause_at_s=args.pause_at_s, summary_json=args.summary_json,
+        pause_at_s=args.pause_at_s, summary_json=args.summary_json, flightgear=flightgear_config(args),
     )  # fmt: skip
     try:
         node = PlantNode(sim, options)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import signal
 import socket
 import subprocess
@@ -27,6 +28,8 @@ from pathlib import Path
 import gcs
 from gcs import items as gi
 from hil_bridge.geo import LocalFrame
+from plant.flightgear.cli import add_flightgear_arguments, flightgear_argv, flightgear_config
+from plant.flightgear.sender import FlightGearConfig
 from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario
 from ruav_sim.figures import draw
 
@@ -48,6 +51,7 @@ class SimOptions:
     avoidance: bool = True
     quiet: bool = False
     wall_timeout_s: float = 900.0
+    flightgear: FlightGearConfig | None = None  # passed on to the plant (docs/flightgear.md)
 
 
 def mission_for(spec: VehicleSpec, frame: LocalFrame) -> list[gi.MissionItem]:
@@ -84,6 +88,8 @@ class _Lines:
     def _read(self, stream) -> None:
         for line in iter(stream.readline, ""):
             self.lines.append(line.rstrip("\n"))
+            if self._echo and "--flightgear" in line:  # the plant's FlightGear warnings: the user should see them
+                print(line, end="", file=sys.stderr, flush=True)
 
     def has(self, text: str) -> bool:
         return any(text in line for line in self.lines)
@@ -93,6 +99,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
     """Fly a scenario; the summary (also written to OUT/summary.json)."""
     scenario = load_scenario(scenario_path)
     out.mkdir(parents=True, exist_ok=True)
+    if not (out / "scenario.toml").exists() or not (out / "scenario.toml").samefile(scenario_path):
+        shutil.copyfile(scenario_path, out / "scenario.toml")  # ruav-replay draws its obstacles from it
     frame = LocalFrame(scenario.home)
     sysids = [v.sysid for v in scenario.vehicles]
     wall0 = time.monotonic()
@@ -103,8 +111,9 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                      "--duration-s", str(options.duration_s)]  # fmt: skip
         if not options.lockstep:
             plant_cmd.append("--realtime")
+        plant_cmd += flightgear_argv(options.flightgear)
         plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr)
+        plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr, echo=options.flightgear is not None)
         fccs: dict[int, subprocess.Popen[str]] = {}
         links: dict[int, gcs.Link] = {}
         try:
@@ -254,13 +263,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gcs", action="append", default=[], metavar="URL",
                    help="also send each FCC's telemetry here, e.g. udpout:127.0.0.1:14550 for QGroundControl")
     p.add_argument("--no-avoidance", action="store_true", help="fly with the steering behaviours off")
+    add_flightgear_arguments(p)
     args = p.parse_args(argv)
     if not args.scenario.exists():
         print(f"ruav-sim: {args.scenario}: no such file", file=sys.stderr)
         return 2
     out = args.out or Path("out") / args.scenario.stem
     opts = SimOptions(model=args.model, lockstep=args.lockstep, duration_s=args.duration_s,
-                      extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance)  # fmt: skip
+                      extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance,
+                      flightgear=flightgear_config(args))  # fmt: skip
     print(f"ruav-sim: {args.scenario} -> {out}/", flush=True)
     try:
         summary = run(args.scenario, out, opts)
