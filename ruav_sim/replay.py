@@ -16,6 +16,7 @@ box in the colour of the vehicle that sees it, with the scan's hit points as dot
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -54,6 +55,7 @@ class Recording:
     sysids: tuple[int, ...]
     scenario: Scenario
     scenario_known: bool  # False: no scenario file, the default home and no obstacles
+    name: str  # the run's scenario name (summary.json's), else its folder's
 
     @property
     def duration_s(self) -> float:
@@ -93,7 +95,14 @@ def load_recording(out_dir: Path, scenario_path: Path | None = None) -> Recordin
     times, starts = np.unique(cols["time_s"], return_index=True)
     bounds = [*starts.tolist(), len(order)]
     snapshots = tuple(tuple(_sample(cols, r) for r in range(bounds[k], bounds[k + 1])) for k in range(len(times)))
-    return Recording(times, snapshots, sysids, scenario, known)
+    return Recording(times, snapshots, sysids, scenario, known, _run_name(out_dir))
+
+
+def _run_name(out_dir: Path) -> str:
+    try:
+        return str(json.loads((out_dir / "summary.json").read_text())["scenario"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return out_dir.resolve().name
 
 
 def _sample(cols: dict[str, np.ndarray], row: int) -> TruthSample:
@@ -273,14 +282,16 @@ def render_video(rec: Recording, path: Path, speed: float = 1.0, fps: float = 10
             for north, east, r in seen:
                 boxes.append(ax.add_patch(Rectangle((east - r - pad, north - r - pad), 2 * (r + pad), 2 * (r + pad),
                                                     fill=False, linestyle="--", edgecolor=colors[vi])))  # fmt: skip
-        title.set_text(f"{scenario.name}: t = {t - float(rec.times_s[0]):6.1f} s (x{speed:g})")
+        title.set_text(f"{rec.name}: t = {t - float(rec.times_s[0]):6.1f} s (x{speed:g})")
         if progress:
             print(f"\r  {PROG}: frame {n + 1}/{len(frame_times)}", end="", flush=True)
 
-    anim = animation.FuncAnimation(fig, draw, frames=len(frame_times), interval=1000.0 / fps, repeat=False)
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        anim.save(str(path), writer=writer)
+        with writer.saving(fig, str(path), dpi=100):  # one draw per frame (FuncAnimation.save draws twice)
+            for n in range(len(frame_times)):
+                draw(n)
+                writer.grab_frame()
     finally:
         plt.close(fig)
         if progress:
