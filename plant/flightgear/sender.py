@@ -193,8 +193,8 @@ class FlightGearSender:
             self._send_poses(poses, now - wall0, period)
             self.ticks += 1
             next_tick += period
-            if next_tick < now:  # fell behind (a busy machine): carry on from now, no burst to catch up
-                next_tick = now + period
+            if next_tick < now - period:  # fell behind by more than a tick (a busy machine): carry on from now,
+                next_tick = now + period  # no burst to catch up; a late wake-up within one tick keeps the schedule
             self._stop.wait(max(0.0, next_tick - time.monotonic()))
 
     def _send_poses(self, poses: Sequence[FlightGearPose], wall_s: float, period_s: float) -> None:
