@@ -129,28 +129,29 @@ def play(rec: Recording, config: FlightGearConfig, speed: float, *, progress: bo
     t0 = float(rec.times_s[0])
     wall0 = time.monotonic()
     offered = -1
+    done_s = 0.0
     next_progress = 0.0
     poll_s = min(0.01, 0.25 / config.rate_hz)
     try:
         while True:
             t = t0 + speed * (time.monotonic() - wall0)
+            done_s = min(t, float(rec.times_s[-1])) - t0
             k = rec.index_at(t)
             if sender.wants_snapshot and k != offered:
                 sender.offer(rec.snapshots[k])
                 offered = k
             if progress and time.monotonic() >= next_progress:
                 next_progress = time.monotonic() + PROGRESS_EVERY_S
-                _progress(min(t, float(rec.times_s[-1])) - t0, rec.duration_s, speed, sender.packets_sent)
+                _progress(done_s, rec.duration_s, speed, sender.packets_sent)
             if offered == len(rec.snapshots) - 1 and sender.wants_snapshot:
                 break  # the last state has been sent
-            if t > rec.times_s[-1] + 2.0 / config.rate_hz and sender.ticks == 0:
-                break  # the sender never started (every destination failed; it said why)
+            if not sender.alive:
+                break  # no destination could be opened (it said why)
             time.sleep(poll_s)
     finally:
         sender.close()
         if progress:
-            _progress(rec.duration_s if offered == len(rec.snapshots) - 1 else 0.0, rec.duration_s, speed,
-                      sender.packets_sent)  # fmt: skip
+            _progress(done_s, rec.duration_s, speed, sender.packets_sent)
             print(flush=True)
     return sender.packets_sent
 
@@ -333,8 +334,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.video is not None:
             frames = render_video(rec, args.video, args.speed, args.fps)
             print(f"{PROG}: {args.video}: {frames} frames", flush=True)
-        if config is not None:
-            play(rec, config, args.speed)
+        if config is not None and play(rec, config, args.speed) == 0:
+            return 1  # nothing could be sent (the warning said why)
     except ReplayError as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         return 2

@@ -104,6 +104,11 @@ class FlightGearSender:
         self._thread = threading.Thread(target=self._run, name="flightgear-out", daemon=True)
         self._thread.start()
 
+    @property
+    def alive(self) -> bool:
+        """False once the thread has stopped (closed, or no destination could be opened)."""
+        return self._thread.is_alive()
+
     def offer(self, samples: Sequence[TruthSample]) -> None:
         """Hand over the newest truth (every vehicle at one instant); the thread sends it at its next tick."""
         self._latest = samples

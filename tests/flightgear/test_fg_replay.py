@@ -163,3 +163,9 @@ def test_video_gif(run_dir, tmp_path):
 def test_video_wants_gif_or_mp4(run_dir, tmp_path, capsys):
     assert replay.main([str(run_dir), "--video", str(tmp_path / "v.avi")]) == 2
     assert "must end in .mp4 or .gif" in capsys.readouterr().err
+
+
+def test_replay_to_an_unresolvable_host_warns_and_ends_at_once(run_dir, capsys):
+    assert replay.main([str(run_dir), "--flightgear", "no-such-host.invalid:5500", "--speed", "0.01"]) == 1
+    err = capsys.readouterr().err
+    assert [line for line in err.splitlines() if "cannot resolve" in line] == [err.strip()]
