@@ -127,22 +127,26 @@ class FlightGearSender:
             self._warned.add(key)
             self._warn(f"{self.prog}: {line}")
 
-    def _open(self, flag: str, endpoint: Endpoint, port: int, sysid: int | None) -> _Destination | None:
-        label = f"{flag} {endpoint.host}:{port}" + (f" (veh{sysid})" if sysid is not None else "")
+    def _resolve(self, flag: str, endpoint: Endpoint) -> tuple[socket.AddressFamily, str] | None:
+        """The endpoint's address family and address, or None (after one warning) when its host does not resolve."""
+        try:
+            family, _, _, _, address = socket.getaddrinfo(endpoint.host, endpoint.port, type=socket.SOCK_DGRAM)[0]
+        except (OSError, UnicodeError) as exc:
+            reason = getattr(exc, "strerror", None) or exc
+            self._warn_once(f"{flag} {endpoint}", f"{flag} {endpoint}: cannot resolve {endpoint.host!r} ({reason}); "
+                            "no FlightGear output, the run goes on")  # fmt: skip
+            return None
+        return family, str(address[0])
+
+    def _open(self, label: str, family: socket.AddressFamily, address: str, port: int,
+              sysid: int | None) -> _Destination | None:  # fmt: skip
         if not 1 <= port <= 65535:
             self._warn_once(label, f"{label}: port out of range; no FlightGear output for it, the run goes on")
             return None
-        try:
-            family, kind, proto, _, address = socket.getaddrinfo(endpoint.host, port, type=socket.SOCK_DGRAM)[0]
-        except (OSError, UnicodeError) as exc:
-            reason = getattr(exc, "strerror", None) or exc
-            self._warn_once(f"{flag} {endpoint.host}", f"{flag} {endpoint}: cannot resolve {endpoint.host!r} "
-                            f"({reason}); no FlightGear output, the run goes on")  # fmt: skip
-            return None
-        sock = socket.socket(family, kind, proto)
+        sock = socket.socket(family, socket.SOCK_DGRAM)
         sock.setblocking(False)
         try:
-            sock.connect(address)  # a connected UDP socket reports "connection refused" back to us
+            sock.connect((address, port))  # a connected UDP socket hears "connection refused" back
         except OSError as exc:
             sock.close()
             self._warn_once(label, f"{label}: {exc.strerror or exc}; no FlightGear output for it, the run goes on")
@@ -151,15 +155,15 @@ class FlightGearSender:
 
     def _open_all(self) -> None:
         cfg = self.config
-        if cfg.native is not None:
-            for i, sysid in enumerate(self.sysids):
-                d = self._open("--flightgear", cfg.native, cfg.native.port + i, sysid)
-                if d is None and f"--flightgear {cfg.native.host}" in self._warned:
-                    break  # the host does not resolve: one line says so, not one per vehicle
+        if cfg.native is not None and (resolved := self._resolve("--flightgear", cfg.native)) is not None:
+            for i, sysid in enumerate(self.sysids):  # vehicle i (from 1) to PORT + i - 1
+                port = cfg.native.port + i
+                d = self._open(f"--flightgear {cfg.native.host}:{port} (veh{sysid})", *resolved, port, sysid)
                 if d is not None:
                     self._destinations.append(d)
-        if cfg.multiplayer is not None:
-            d = self._open("--flightgear-multiplayer", cfg.multiplayer, cfg.multiplayer.port, None)
+        mp = cfg.multiplayer
+        if mp is not None and (resolved := self._resolve("--flightgear-multiplayer", mp)) is not None:
+            d = self._open(f"--flightgear-multiplayer {mp}", *resolved, mp.port, None)
             if d is not None:
                 self._destinations.append(d)
 

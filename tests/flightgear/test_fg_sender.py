@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+import socket
 import struct
 import time
 
@@ -189,3 +190,21 @@ def test_endpoints():
     assert parse_endpoint("127.0.0.1:5500") == Endpoint("127.0.0.1", 5500)
     assert parse_endpoint("[::1]:5000") == Endpoint("::1", 5000)
     assert parse_endpoint("fg.example.org:5501") == Endpoint("fg.example.org", 5501)
+
+
+def test_ipv6_destination():
+    try:
+        rx = socket.socket(socket.AF_INET6, socket.SOCK_DGRAM)
+        rx.bind(("::1", 0))
+    except OSError:
+        pytest.skip("no IPv6 loopback here")
+    rx.settimeout(WAIT_S)
+    sender = FlightGearSender(FlightGearConfig(native=parse_endpoint(f"[::1]:{rx.getsockname()[1]}")), FRAME, (1,))
+    try:
+        assert _wait(lambda: sender.wants_snapshot)
+        sample = _snapshot(1000, 0.0)[0]
+        sender.offer([sample])
+        assert _matches(_decoded(rx.recv(2048)), _expected(sample))
+    finally:
+        sender.close()
+        rx.close()
