@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 
-from plant.flightgear.multiplayer import MAX_MODEL_NAME_LEN
-from plant.flightgear.sender import DEFAULT_MODEL_PATH, DEFAULT_RATE_HZ, FlightGearConfig, parse_endpoint
+from plant.flightgear.multiplayer import check_model_path
+from plant.flightgear.sender import DEFAULT_MODEL_PATH, DEFAULT_RATE_HZ, Endpoint, FlightGearConfig, parse_endpoint
 
 
-def _endpoint(text: str):
+def _endpoint(text: str) -> Endpoint:
     try:
         return parse_endpoint(text)
     except ValueError as exc:
@@ -26,10 +26,10 @@ def _rate(text: str) -> float:
 
 
 def _model(text: str) -> str:
-    if not text or not text.isascii() or len(text) >= MAX_MODEL_NAME_LEN:
-        limit = MAX_MODEL_NAME_LEN - 1
-        raise argparse.ArgumentTypeError(f"{text!r}: the model path must be 1-{limit} ASCII characters")
-    return text
+    try:
+        return check_model_path(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def add_flightgear_arguments(parser: argparse.ArgumentParser) -> None:

@@ -92,6 +92,13 @@ def _fixed_ascii(text: str, size: int, what: str) -> bytes:
     return raw.ljust(size, b"\0")
 
 
+def check_model_path(path: str) -> str:
+    """The path if it fits the message's Model field, else a ValueError with a one-line message."""
+    if not (path and path.isascii() and len(path) < MAX_MODEL_NAME_LEN and "\0" not in path):
+        raise ValueError(f"{path!r}: the model path must be 1-{MAX_MODEL_NAME_LEN - 1} ASCII characters")
+    return path
+
+
 def callsign_for(sysid: int) -> str:
     return f"RUAV{sysid}"
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from hil_bridge.geo import LocalFrame
 from plant.dynamics import X_CELL_60
 from plant.flightgear.fdm import pack_fdm
-from plant.flightgear.multiplayer import callsign_for, pack_position
+from plant.flightgear.multiplayer import callsign_for, check_model_path, pack_position
 from plant.flightgear.pose import FlightGearPose, pose_from_sample
 from plant.simulation import TruthSample
 
@@ -71,6 +71,7 @@ class FlightGearConfig:
             raise ValueError(f"the FlightGear rate must be > 0 Hz, got {self.rate_hz}")
         if self.native is None and self.multiplayer is None:
             raise ValueError("a FlightGear output needs --flightgear or --flightgear-multiplayer")
+        check_model_path(self.model_path)
 
 
 @dataclass(frozen=True, slots=True)
