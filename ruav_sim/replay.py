@@ -31,7 +31,7 @@ from plant.dynamics.heli import yaw_rad
 from plant.dynamics.state import RotorControls, RotorcraftState
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_config
 from plant.flightgear.sender import FlightGearConfig, FlightGearSender
-from plant.scenario import Scenario, ScenarioError, default_scenario, load_scenario
+from plant.scenario import MovingObstacle, Scenario, ScenarioError, default_scenario, load_scenario
 from plant.simulation import TruthSample
 from plant.truth_log import load_truth_log
 from plant.world import World
@@ -242,7 +242,7 @@ def render_video(rec: Recording, path: Path, speed: float = 1.0, fps: float = 10
     for obs in scenario.static_obstacles:
         ax.add_patch(Circle((obs.center_ne_m[1], obs.center_ne_m[0]), obs.radius_m, alpha=0.5,
                             color="tab:gray" if obs.known else "tab:brown"))  # fmt: skip
-    moving_idx = [j for j, o in enumerate(scenario.obstacles) if o in scenario.moving_obstacles]
+    moving_idx = [j for j, o in enumerate(scenario.obstacles) if isinstance(o, MovingObstacle)]
     movers = [ax.add_patch(Circle((0.0, 0.0), scenario.obstacles[j].radius_m, color="tab:purple", alpha=0.4))
               for j in moving_idx]  # fmt: skip
     colors = [f"C{i}" for i in range(len(rec.sysids))]
