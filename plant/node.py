@@ -23,7 +23,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
 from hil_bridge.serial_line import LinkClosed, VirtualSerialLine
-from plant.scenario import Scenario, ScenarioError, default_scenario, load_scenario
+from plant.scenario import Scenario, ScenarioError, default_scenario, load_scenario, with_wind_flags
 from plant.simulation import Simulation
 from plant.truth_log import TruthLog
 
@@ -228,6 +228,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--summary-json", type=Path, help="write the run's clearances, collisions and paths here on exit")
     p.add_argument("--pause-at-s", type=float, help="hold simulated time at this instant until SIGUSR1 (for a GCS "
                    "to set up missions at a deterministic instant)")
+    # --- wind (issue 14; docs/plant-world.md): override the scenario's [world] wind
+    p.add_argument("--wind", metavar="SPEED@FROM_DEG", help="steady wind, m/s from a direction (e.g. 5@270)")
+    p.add_argument("--turbulence", metavar="LEVEL", help="Dryden turbulence: none, light, moderate or severe")
     return p.parse_args(argv)
 
 
@@ -235,6 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         scenario: Scenario = load_scenario(args.scenario) if args.scenario else default_scenario(args.vehicles or 1)
+        scenario = with_wind_flags(scenario, args.wind, args.turbulence)
     except ScenarioError as exc:
         print(f"ruav-plant: {exc}", file=sys.stderr)
         return 2
@@ -247,7 +251,8 @@ def main(argv: list[str] | None = None) -> int:
         from plant.dynamics.jsbsim_model import JSBSimHelicopter, JSBSimModelError
 
         try:
-            sim = Simulation(scenario, rate_hz=args.rate_hz, seed=seed, model=JSBSimHelicopter())
+            model = JSBSimHelicopter(turbulence=scenario.world.wind.turbulence, seed=seed)  # JSBSim's own Dryden
+            sim = Simulation(scenario, rate_hz=args.rate_hz, seed=seed, model=model)
         except JSBSimModelError as exc:
             print(f"ruav-plant: {exc}", file=sys.stderr)
             return 2

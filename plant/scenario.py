@@ -35,11 +35,12 @@ import math
 import os
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from hil_bridge.geo import GeoPoint
+from plant.wind import TURBULENCE_LEVELS, Gust, WindConfig
 
 NE = tuple[float, float]
 NEAlt = tuple[float, float, float]
@@ -110,6 +111,7 @@ class WorldSettings:
     range_sensor_max_m: float = 40.0
     range_sensor_noise_m: float = 0.0  # sigma of the range scan's noise, when the world is given a generator
     adsb_range_m: float = 500.0
+    wind: WindConfig = field(default_factory=WindConfig)  # wind_speed_m_s, wind_from_deg, turbulence, gust
 
 
 @dataclass(frozen=True, slots=True)
@@ -207,6 +209,7 @@ def parse_scenario(text: str, name: str = "<string>") -> Scenario:
             range_sensor_max_m=r.number(wt, "world", "range_sensor_max_m", default=40.0, positive=True),
             range_sensor_noise_m=r.number(wt, "world", "range_sensor_noise_m", default=0.0, lo=0.0),
             adsb_range_m=r.number(wt, "world", "adsb_range_m", default=500.0, positive=True),
+            wind=_wind(r, wt),
         )
 
     vehicles: list[VehicleSpec] = []
@@ -245,7 +248,57 @@ def parse_scenario(text: str, name: str = "<string>") -> Scenario:
 
 _TOP_KEYS = ("home", "world", "vehicle", "obstacle", "description")
 _HOME_KEYS = ("lat_deg", "lon_deg", "alt_m")
-_WORLD_KEYS = ("seed", "range_sensor_max_m", "range_sensor_noise_m", "adsb_range_m")
+_WORLD_KEYS = ("seed", "range_sensor_max_m", "range_sensor_noise_m", "adsb_range_m", "wind_speed_m_s", "wind_from_deg",
+               "turbulence", "gust")
+_GUST_KEYS = ("start_s", "duration_s", "amplitude_m_s", "from_deg")
+
+
+def _turbulence(r: _Reader, value: str, where: str) -> str:
+    if value not in TURBULENCE_LEVELS:
+        close = difflib.get_close_matches(value, TURBULENCE_LEVELS, n=1, cutoff=0.6)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise r.error(where, f"unknown intensity {value!r}{hint}; expected one of {', '.join(TURBULENCE_LEVELS)}")
+    return value
+
+
+def _wind(r: _Reader, wt: Mapping[str, Any]) -> WindConfig:
+    gust = None
+    if "gust" in wt:
+        gt = r.table(wt, "world", "gust")
+        r.keys(gt, "world.gust", _GUST_KEYS, required=_GUST_KEYS)
+        gust = Gust(
+            start_s=r.number(gt, "world.gust", "start_s", lo=0.0),
+            duration_s=r.number(gt, "world.gust", "duration_s", positive=True),
+            amplitude_m_s=r.number(gt, "world.gust", "amplitude_m_s", lo=0.0),
+            from_deg=r.number(gt, "world.gust", "from_deg", lo=0.0, hi=360.0),
+        )
+    return WindConfig(
+        speed_m_s=r.number(wt, "world", "wind_speed_m_s", default=0.0, lo=0.0),
+        from_deg=r.number(wt, "world", "wind_from_deg", default=0.0, lo=0.0, hi=360.0),
+        turbulence=_turbulence(r, r.string(wt, "world", "turbulence", "none"), "world.turbulence"),
+        gust=gust,
+    )
+
+
+def with_wind_flags(scenario: Scenario, wind: str | None = None, turbulence: str | None = None) -> Scenario:
+    """The scenario with the command line's `--wind SPEED@FROM_DEG` and `--turbulence LEVEL` over its [world]
+    wind (None: keep the file's). Raises ScenarioError (one line, naming the flag)."""
+    cfg = scenario.world.wind
+    r = _Reader("command line")
+    if wind is not None:
+        speed_text, at, from_text = wind.partition("@")
+        try:
+            speed, from_deg = float(speed_text), float(from_text)
+        except ValueError:
+            raise r.error("--wind", f"expected SPEED@FROM_DEG (m/s, degrees), e.g. 5@270, got {wind!r}") from None
+        if not at or not (math.isfinite(speed) and speed >= 0.0):
+            raise r.error("--wind", f"speed must be a number >= 0 (m/s) before '@', got {wind!r}")
+        if not 0.0 <= from_deg <= 360.0:
+            raise r.error("--wind", f"direction must be in [0, 360] degrees (from, clockwise from north), got {wind!r}")
+        cfg = replace(cfg, speed_m_s=speed, from_deg=from_deg)
+    if turbulence is not None:
+        cfg = replace(cfg, turbulence=_turbulence(r, turbulence, "--turbulence"))
+    return replace(scenario, world=replace(scenario.world, wind=cfg))
 _VEHICLE_KEYS = ("sysid", "start_ne_m", "speed_m_s", "waypoints_ne_alt_m", "start_heading_deg")
 _STATIC_KEYS = ("center_ne_m", "radius_m", "known", "min_alt_m", "max_alt_m")
 _MOVING_KEYS = ("path_ne_m", "speed_m_s", "radius_m", "transponder", "loop", "min_alt_m", "max_alt_m", "alt_m")
@@ -440,4 +493,5 @@ __all__ = [
     "default_scenario",
     "load_scenario",
     "parse_scenario",
+    "with_wind_flags",
 ]

@@ -27,7 +27,7 @@ import numpy as np
 from hil_bridge.contract import FIELDS_ALL, GpsFix, SensorSample
 from hil_bridge.geo import LocalFrame
 from plant.dynamics.heli import rotate_ned_to_body
-from plant.dynamics.state import RotorcraftState, Vec3
+from plant.dynamics.state import CALM, RotorcraftState, Vec3
 
 STANDARD_GRAVITY_M_S2 = 9.80665
 
@@ -183,6 +183,7 @@ def _quantize(x: float, step: float, limit: float) -> float:
 _IMU_DRAWS = 16  # normals per IMU sample: accel 3, gyro 3, accel drift 3, gyro drift 3, mag 3, baro 1
 _TEMP_DRAWS = 1
 _BLOCK_SAMPLES = 256  # IMU samples per generator call
+_R_AIR = 287.053  # J/(kg K), dry air: the pitot's density from the barometer's pressure and temperature
 
 
 class SensorSuite:
@@ -275,8 +276,11 @@ class SensorSuite:
         )
         self._dt_usec = dt_usec
 
-    def imu_sample(self, time_usec: int, state: RotorcraftState, specific_force_frd_m_s2: Vec3) -> SensorSample:
-        """HIL_SENSOR at `time_usec`: accelerometer (the specific force), gyroscope, barometer and magnetometer."""
+    def imu_sample(
+        self, time_usec: int, state: RotorcraftState, specific_force_frd_m_s2: Vec3, wind_ned_m_s: Vec3 = CALM
+    ) -> SensorSample:
+        """HIL_SENSOR at `time_usec`: accelerometer (the specific force), gyroscope, barometer, magnetometer and a
+        pitot along the body x axis (diff_pressure = rho/2 u_air^2 for air coming from ahead, else 0)."""
         last = self._last_imu_usec
         if last is not None and time_usec > last:
             dt_usec = time_usec - last
@@ -329,12 +333,16 @@ class SensorSuite:
             - baro.lapse_rate_k_per_m * alt_msl
             + baro.temperature_noise_sigma_degc * n[16]
         )
+        vn, ve, vd = state.velocity_ned_m_s
+        u_air = ned_to_body(state.attitude_q, (vn - wind_ned_m_s[0], ve - wind_ned_m_s[1], vd - wind_ned_m_s[2]))[0]
+        rho = pressure / (_R_AIR * (temperature + 273.15))
         return SensorSample(
             time_usec=time_usec,
             accel_frd_m_s2=accel,
             gyro_frd_rad_s=gyro,
             mag_frd_gauss=mag,
             abs_pressure_hpa=pressure * 0.01,
+            diff_pressure_hpa=0.005 * rho * u_air * u_air if u_air > 0.0 else 0.0,
             pressure_alt_m=pressure_alt,
             temperature_degc=temperature,
             fields_updated=FIELDS_ALL,

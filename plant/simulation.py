@@ -16,11 +16,12 @@ import numpy as np
 
 from hil_bridge.contract import ActuatorCommand, HilValue
 from hil_bridge.geo import LocalFrame
-from plant.dynamics import Dynamics, RotorControls, RotorcraftState, SmallHelicopter, sanitize_controls
+from plant.dynamics import CALM, Dynamics, RotorControls, RotorcraftState, SmallHelicopter, sanitize_controls
 from plant.dynamics.heli import yaw_rad
 from plant.dynamics.trim import quat_from_euler
 from plant.scenario import Scenario
 from plant.sensors import SensorParams, SensorSuite
+from plant.wind import WindField
 from plant.world import ClearanceMonitor, World
 
 # Rates of the slower messages, as whole numbers of steps at the default 250 Hz; offsets spread them over steps
@@ -44,6 +45,7 @@ class SimVehicle:
     fixed_inputs: int = 0  # NaN or out-of-range actuator values clamped so far
     path_length_m: float = 0.0
     airborne_s: float = 0.0
+    wind: WindField | None = None  # None: calm air
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,6 +88,14 @@ class Simulation:
             )
             sensors = SensorSuite(self.sensor_params, self.frame, np.random.default_rng(stream))
             self.vehicles.append(SimVehicle(spec.sysid, state, sensors))
+        # --- wind (issue 14): one field per vehicle, its own stream; the model's own turbulence replaces ours
+        wind_cfg = self.scenario.world.wind
+        if self.model.makes_turbulence:
+            wind_cfg = replace(wind_cfg, turbulence="none")
+        if not wind_cfg.is_calm:
+            for v, stream in zip(self.vehicles, root.spawn(len(self.vehicles)), strict=True):
+                v.wind = WindField(wind_cfg, np.random.default_rng(stream))
+        # --- end wind
         self.index_of = {v.sysid: i for i, v in enumerate(self.vehicles)}
         self.step_count = 0
         self.announce_reset = False  # set by whoever restarts a run: the next samples carry HIL_SENSOR's reset bit
@@ -116,8 +126,9 @@ class Simulation:
             yaws = [yaw_rad(v.state.attitude_q) for v in self.vehicles]
         out: dict[int, list[HilValue]] = {}
         for i, v in enumerate(self.vehicles):
-            sf = self.model.specific_force_frd_m_s2(v.state, v.controls)
-            sample = v.sensors.imu_sample(t_us, v.state, sf)
+            wind = CALM if v.wind is None else v.wind.wind_ned_m_s
+            sf = self.model.specific_force_frd_m_s2(v.state, v.controls, wind)
+            sample = v.sensors.imu_sample(t_us, v.state, sf, wind)
             if self.announce_reset:
                 sample = replace(sample, reset=True)
             values: list[HilValue] = [sample]
@@ -161,7 +172,11 @@ class Simulation:
         dt = self.dt_s
         for v in self.vehicles:
             before = v.state
-            v.state = self.model.step(before, v.controls, dt)
+            if v.wind is None:
+                v.state = self.model.step(before, v.controls, dt)
+            else:  # wind held over the step, then moved on to the new position and speed
+                v.state = self.model.step(before, v.controls, dt, v.wind.wind_ned_m_s)
+                v.wind.advance(dt, -v.state.position_ned_m[2], v.state.velocity_ned_m_s)
             if not v.state.on_ground:
                 v.airborne_s += dt
                 v.path_length_m += math.hypot(

@@ -27,7 +27,7 @@ from pathlib import Path
 import gcs
 from gcs import items as gi
 from hil_bridge.geo import LocalFrame
-from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario
+from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario, with_wind_flags
 from ruav_sim.figures import draw
 
 SETUP_AT_S = 6.0  # simulated time at which missions are set up: the estimators have converged by then
@@ -48,6 +48,8 @@ class SimOptions:
     avoidance: bool = True
     quiet: bool = False
     wall_timeout_s: float = 900.0
+    wind: str | None = None  # --wind SPEED@FROM_DEG over the scenario's [world] wind (issue 14)
+    turbulence: str | None = None  # --turbulence LEVEL
 
 
 def mission_for(spec: VehicleSpec, frame: LocalFrame) -> list[gi.MissionItem]:
@@ -91,7 +93,7 @@ class _Lines:
 
 def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> dict:
     """Fly a scenario; the summary (also written to OUT/summary.json)."""
-    scenario = load_scenario(scenario_path)
+    scenario = with_wind_flags(load_scenario(scenario_path), options.wind, options.turbulence)
     out.mkdir(parents=True, exist_ok=True)
     frame = LocalFrame(scenario.home)
     sysids = [v.sysid for v in scenario.vehicles]
@@ -103,6 +105,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                      "--duration-s", str(options.duration_s)]  # fmt: skip
         if not options.lockstep:
             plant_cmd.append("--realtime")
+        plant_cmd += [a for flag, value in (("--wind", options.wind), ("--turbulence", options.turbulence))
+                      if value is not None for a in (flag, value)]  # fmt: skip
         plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr)
         fccs: dict[int, subprocess.Popen[str]] = {}
@@ -254,13 +258,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--gcs", action="append", default=[], metavar="URL",
                    help="also send each FCC's telemetry here, e.g. udpout:127.0.0.1:14550 for QGroundControl")
     p.add_argument("--no-avoidance", action="store_true", help="fly with the steering behaviours off")
+    p.add_argument("--wind", metavar="SPEED@FROM_DEG", help="steady wind over the scenario's (e.g. 5@270)")
+    p.add_argument("--turbulence", metavar="LEVEL", help="Dryden turbulence: none, light, moderate or severe")
     args = p.parse_args(argv)
     if not args.scenario.exists():
         print(f"ruav-sim: {args.scenario}: no such file", file=sys.stderr)
         return 2
     out = args.out or Path("out") / args.scenario.stem
     opts = SimOptions(model=args.model, lockstep=args.lockstep, duration_s=args.duration_s,
-                      extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance)  # fmt: skip
+                      extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance, wind=args.wind,
+                      turbulence=args.turbulence)  # fmt: skip
     print(f"ruav-sim: {args.scenario} -> {out}/", flush=True)
     try:
         summary = run(args.scenario, out, opts)

@@ -7,7 +7,7 @@ from typing import Protocol
 from plant.dynamics.controls import sanitize_controls
 from plant.dynamics.heli import HeliLoads, SmallHelicopter
 from plant.dynamics.params import X_CELL_60, HeliParams, blade_pitch_rad
-from plant.dynamics.state import Quat, RotorControls, RotorcraftState, Vec3
+from plant.dynamics.state import CALM, Quat, RotorControls, RotorcraftState, Vec3
 
 
 class Dynamics(Protocol):
@@ -18,8 +18,19 @@ class Dynamics(Protocol):
         """Size for collision tests (the main-rotor radius)."""
         ...
 
-    def step(self, state: RotorcraftState, controls: RotorControls, dt_s: float) -> RotorcraftState:
-        """The state dt_s later with the controls held; no mutation of the arguments, no I/O, no globals.
+    @property
+    def makes_turbulence(self) -> bool:
+        """True when the model adds its own turbulence to the wind it is given (JSBSim's Milspec Dryden); the
+        world then passes the steady wind and gusts only."""
+        ...
+
+    def step(
+        self, state: RotorcraftState, controls: RotorControls, dt_s: float, wind_ned_m_s: Vec3 = CALM
+    ) -> RotorcraftState:
+        """The state dt_s later with the controls and the wind held; no mutation of the arguments, no I/O, no globals.
+
+        wind_ned_m_s: the air mass's velocity at the vehicle (NED, where the air goes); the aerodynamics see the
+        velocity through the air, the ground velocity minus this.
 
         `SmallHelicopter.step` is a pure function. `JSBSimHelicopter` keeps one JSBSim instance per vehicle
         (JSBSim is stateful): deterministic for a given sequence of calls, and a state it did not return itself
@@ -29,8 +40,10 @@ class Dynamics(Protocol):
         """
         ...
 
-    def specific_force_frd_m_s2(self, state: RotorcraftState, controls: RotorControls) -> Vec3:
-        """(total force - gravity) / mass in body FRD axes at this state: the ideal accelerometer reading.
+    def specific_force_frd_m_s2(
+        self, state: RotorcraftState, controls: RotorControls, wind_ned_m_s: Vec3 = CALM
+    ) -> Vec3:
+        """(total force - gravity) / mass in body FRD axes at this state in this wind: the ideal accelerometer.
 
         (0, 0, -g) at rest on level ground.
         """
@@ -38,6 +51,7 @@ class Dynamics(Protocol):
 
 
 __all__ = [
+    "CALM",
     "X_CELL_60",
     "Dynamics",
     "HeliLoads",

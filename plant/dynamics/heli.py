@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from plant.dynamics.controls import sanitize_controls
 from plant.dynamics.params import HeliParams, blade_pitch_rad
-from plant.dynamics.state import RotorControls, RotorcraftState, Vec3
+from plant.dynamics.state import CALM, RotorControls, RotorcraftState, Vec3
 
 _sqrt = math.sqrt
 
@@ -118,8 +118,11 @@ def _make_functions(
         u: float, v: float, w: float, pr: float, qr: float, rr: float, a1s: float, b1s: float,
         lam: float, lam_t: float, th0: float, th_lat: float, th_lon: float, th_tr: float,
     ) -> _AeroOut:  # fmt: skip
-        """Body forces and moments without gravity, flapping rates, converged inflows (nondimensional)."""
-        # Main rotor thrust and torque, eq. 6-7 (air velocities = body velocities: no wind in this model)
+        """Body forces and moments without gravity, flapping rates, converged inflows (nondimensional).
+
+        (u, v, w) is the body velocity through the air (ground velocity minus wind), as everything below uses it.
+        """
+        # Main rotor thrust and torque, eq. 6-7
         mu2 = (u * u + v * v) * inv_vt2
         muz = w * inv_vt
         lam, ct = _solve_inflow(lam, mu2, muz, (third + 0.5 * mu2) * th0, k_ct, inv_2eta, tol, n_it)
@@ -164,9 +167,13 @@ def _make_functions(
         return fx, fy, fz, mx, my, mz, a1s_dot, b1s_dot, lam, lam_t, thrust, torque, thrust_t, torque_t, xf, yf, zf
 
     def deriv(
-        x: Sequence[float], lam: float, lam_t: float, th0: float, th_lat: float, th_lon: float, th_tr: float
-    ) -> _DerivOut:
-        """d/dt of (vn, ve, vd, qw, qx, qy, qz, p, q, r, a1s, b1s), airborne; also the converged inflows."""
+        x: Sequence[float], lam: float, lam_t: float, th0: float, th_lat: float, th_lon: float, th_tr: float,
+        wind_n: float = 0.0, wind_e: float = 0.0, wind_d: float = 0.0,
+    ) -> _DerivOut:  # fmt: skip
+        """d/dt of (vn, ve, vd, qw, qx, qy, qz, p, q, r, a1s, b1s), airborne; also the converged inflows.
+
+        wind_*: the air mass's NED velocity; the aerodynamics see the body velocity through the air.
+        """
         vn, ve, vd, qw, qx, qy, qz, pr, qr, rr, a1s, b1s = x
         # Body -> NED rotation matrix of the (nearly unit) quaternion
         xx, yy, zz = qx * qx, qy * qy, qz * qz
@@ -175,9 +182,10 @@ def _make_functions(
         r00, r01, r02 = 1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy)
         r10, r11, r12 = 2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx)
         r20, r21, r22 = 2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy)
-        u = r00 * vn + r10 * ve + r20 * vd
-        v = r01 * vn + r11 * ve + r21 * vd
-        w = r02 * vn + r12 * ve + r22 * vd
+        an, ae, ad = vn - wind_n, ve - wind_e, vd - wind_d
+        u = r00 * an + r10 * ae + r20 * ad
+        v = r01 * an + r11 * ae + r21 * ad
+        w = r02 * an + r12 * ae + r22 * ad
         fx, fy, fz, mx, my, mz, a1s_dot, b1s_dot, lam, lam_t, *_ = aero(
             u, v, w, pr, qr, rr, a1s, b1s, lam, lam_t, th0, th_lat, th_lon, th_tr
         )
@@ -257,15 +265,22 @@ class SmallHelicopter:
     def vehicle_radius_m(self) -> float:
         return self.params.vehicle_radius_m
 
+    @property
+    def makes_turbulence(self) -> bool:
+        return False  # the wind it is given is all the air does (plant/wind.py makes the turbulence)
+
     # ----------------------------------------------------------------------------------------------- stepping
-    def step(self, state: RotorcraftState, controls: RotorControls, dt_s: float) -> RotorcraftState:
-        """Advance by dt_s with the controls held (zero-order hold). Pure: returns a new state."""
+    def step(
+        self, state: RotorcraftState, controls: RotorControls, dt_s: float, wind_ned_m_s: Vec3 = CALM
+    ) -> RotorcraftState:
+        """Advance by dt_s with the controls and the wind held (zero-order hold). Pure: returns a new state."""
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             if dt_s == 0.0:
                 return state
             raise ValueError(f"dt_s must be positive and finite, got {dt_s!r}")
         controls, _ = sanitize_controls(controls)
         th0, th_lat, th_lon, th_tr = blade_pitch_rad(self.params, controls)
+        wn, we, wd = wind_ned_m_s
         deriv = self._deriv
         ground = self.ground_z_ned_m
 
@@ -283,13 +298,13 @@ class SmallHelicopter:
         h = dt_s / n_sub
         h2, h6 = 0.5 * h, h / 6.0
         for _ in range(n_sub):
-            k1, lam, lam_t = deriv(x, lam, lam_t, th0, th_lat, th_lon, th_tr)
+            k1, lam, lam_t = deriv(x, lam, lam_t, th0, th_lat, th_lon, th_tr, wn, we, wd)
             x2 = [a + h2 * b for a, b in zip(x, k1, strict=True)]
-            k2, lam, lam_t = deriv(x2, lam, lam_t, th0, th_lat, th_lon, th_tr)
+            k2, lam, lam_t = deriv(x2, lam, lam_t, th0, th_lat, th_lon, th_tr, wn, we, wd)
             x3 = [a + h2 * b for a, b in zip(x, k2, strict=True)]
-            k3, lam, lam_t = deriv(x3, lam, lam_t, th0, th_lat, th_lon, th_tr)
+            k3, lam, lam_t = deriv(x3, lam, lam_t, th0, th_lat, th_lon, th_tr, wn, we, wd)
             x4 = [a + h * b for a, b in zip(x, k3, strict=True)]
-            k4, lam, lam_t = deriv(x4, lam, lam_t, th0, th_lat, th_lon, th_tr)
+            k4, lam, lam_t = deriv(x4, lam, lam_t, th0, th_lat, th_lon, th_tr, wn, we, wd)
             # Position from the stage velocities (its derivative), the rest from the stage derivatives
             pn += h6 * (x[0] + 2.0 * (x2[0] + x3[0]) + x4[0])
             pe += h6 * (x[1] + 2.0 * (x2[1] + x3[1]) + x4[1])
@@ -322,10 +337,13 @@ class SmallHelicopter:
         return state.on_ground and state.position_ned_m[2] >= self.ground_z_ned_m - 1e-3
 
     # ----------------------------------------------------------------------------------------------- outputs
-    def _evaluate(self, state: RotorcraftState, controls: RotorControls) -> tuple[_AeroOut, Vec3]:
+    def _evaluate(
+        self, state: RotorcraftState, controls: RotorControls, wind_ned_m_s: Vec3 = CALM
+    ) -> tuple[_AeroOut, Vec3]:
         controls, _ = sanitize_controls(controls)
         th = blade_pitch_rad(self.params, controls)
-        u, v, w = rotate_ned_to_body(state.attitude_q, state.velocity_ned_m_s)
+        (vn, ve, vd), (wn, we, wd) = state.velocity_ned_m_s, wind_ned_m_s
+        u, v, w = rotate_ned_to_body(state.attitude_q, (vn - wn, ve - we, vd - wd))
         pr, qr, rr = state.body_rates_frd_rad_s
         out = self._aero(
             u, v, w, pr, qr, rr, *state.flapping_rad, state.inflow_m_s / self._vt, state.tail_inflow_m_s / self._vt_t,
@@ -333,12 +351,14 @@ class SmallHelicopter:
         )  # fmt: skip
         return out, rotate_ned_to_body(state.attitude_q, (0.0, 0.0, self._g))
 
-    def specific_force_frd_m_s2(self, state: RotorcraftState, controls: RotorControls) -> Vec3:
+    def specific_force_frd_m_s2(
+        self, state: RotorcraftState, controls: RotorControls, wind_ned_m_s: Vec3 = CALM
+    ) -> Vec3:
         """What an ideal accelerometer at the CG reads: (total force - gravity) / m in body axes.
 
         Resting on the ground (the rotor does not lift it) the ground reaction cancels gravity: (0, 0, -g) when level.
         """
-        out, g_body = self._evaluate(state, controls)
+        out, g_body = self._evaluate(state, controls, wind_ned_m_s)
         inv_m = 1.0 / self.params.mass_kg
         fx, fy, fz = out[0] * inv_m, out[1] * inv_m, out[2] * inv_m
         if self._in_contact(state):
@@ -353,9 +373,9 @@ class SmallHelicopter:
         r20, r21, r22 = 2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
         return r20 * fx + r21 * fy + r22 * fz + self._g
 
-    def loads(self, state: RotorcraftState, controls: RotorControls) -> HeliLoads:
-        """Forces and moments at this state (inflows converged from the state's warm start)."""
-        out, _ = self._evaluate(state, controls)
+    def loads(self, state: RotorcraftState, controls: RotorControls, wind_ned_m_s: Vec3 = CALM) -> HeliLoads:
+        """Forces and moments at this state in this wind (inflows converged from the state's warm start)."""
+        out, _ = self._evaluate(state, controls, wind_ned_m_s)
         fx, fy, fz, mx, my, mz, a1s_dot, b1s_dot, lam, lam_t, thrust, torque, thrust_t, torque_t, *fus = out
         return HeliLoads(
             thrust, torque, thrust_t, torque_t, lam * self._vt, lam_t * self._vt_t, (fx, fy, fz),

@@ -7,6 +7,10 @@ integrated here (explicit Euler at the JSBSim step, the rate from the same equat
 converged fixed points of eq. 6, carried in the state as warm starts. JSBSim works in ft, slug, lbf: every
 conversion stays in this module.
 
+Wind: the wind given to `step` (steady and gusts) is written into JSBSim's atmosphere (atmosphere/wind-*-fps);
+with `turbulence` set, JSBSim adds its own Milspec Dryden turbulence (turb-type 3, W20 from the intensity); the
+rotor loads see the body velocity through JSBSim's total wind (atmosphere/total-wind-*-fps).
+
 JSBSim is stateful: one FGFDMExec per vehicle. The model keeps a pool of them keyed by the state each returned
 last; a state it did not return (a new vehicle, a reset) re-initializes a free FGFDMExec from that state.
 """
@@ -19,10 +23,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from plant.dynamics.controls import sanitize_controls
 from plant.dynamics.heli import SmallHelicopter, rotate_ned_to_body
 from plant.dynamics.params import HeliParams
-from plant.dynamics.state import RotorControls, RotorcraftState, Vec3
+from plant.dynamics.state import CALM, RotorControls, RotorcraftState, Vec3
 from plant.dynamics.trim import euler_from_quat, quat_from_euler
 
 ROOT_DIR = Path(__file__).resolve().parent / "jsbsim"
@@ -38,6 +44,11 @@ LBF_FT_N_M = LBF_N * FT_M
 # Skid geometry of the aircraft file: the contact points 0.30 m below the CG, about 2 mm static deflection.
 SKID_DEPTH_M = 0.30
 STATIC_DEFLECTION_M = 8.2 * 9.80665 / (4.0 * 685.0 * LBF_N / FT_M)
+KT_FPS = 1852.0 / 3600.0 / FT_M
+# MIL-F-8785C's intensities as JSBSim's Milspec inputs: W20 (kt, used below 1000 ft) and the probability-of-
+# exceedance severity (used above 2000 ft): light 10^-2 = 3, moderate 10^-3 = 4, severe 10^-5 = 6.
+TURBULENCE_MILSPEC = {"light": (15.0, 3), "moderate": (30.0, 4), "severe": (45.0, 6)}
+TURB_TYPE_MILSPEC = 3
 # WGS84, for lat/lon -> local north/east around the initial point (the flights span a few km at most).
 _A_M = 6378137.0
 _E2 = 6.69437999014e-3
@@ -70,10 +81,11 @@ def _origin(lat_rad: float, lon_rad: float) -> _Origin:
 class _Vehicle:
     """One FGFDMExec with the adapter's own states (flapping, inflows) and its last returned state."""
 
-    __slots__ = ("fdm", "last", "flapping", "inflow_m_s", "tail_inflow_m_s", "origin_ne_m", "used")
+    __slots__ = ("fdm", "last", "flapping", "inflow_m_s", "tail_inflow_m_s", "origin_ne_m", "used", "wind_ned_m_s")
 
     def __init__(self, fdm: Any) -> None:
         self.fdm = fdm
+        self.wind_ned_m_s: Vec3 = CALM  # JSBSim's total wind (steady, gusts, turbulence) at the last step
         self.last: RotorcraftState | None = None
         self.flapping = (0.0, 0.0)
         self.inflow_m_s = 0.0
@@ -86,6 +98,8 @@ class JSBSimHelicopter:
     """The `Dynamics` protocol over JSBSim. Not pure (JSBSim keeps the state), but deterministic per vehicle.
 
     jsbsim_dt_s: JSBSim's own step; the outer dt is run as whole JSBSim steps (4 ms -> 2 steps of 2 ms).
+    turbulence: "none" or a MIL-F-8785C intensity ("light", "moderate", "severe") for JSBSim's Milspec model;
+    seed: its random seed; the n-th FGFDMExec built gets seed + n (one per vehicle, in the order they first step).
     """
 
     def __init__(
@@ -94,7 +108,14 @@ class JSBSimHelicopter:
         jsbsim_dt_s: float = 0.002,
         root_dir: Path | None = None,
         aircraft: str = AIRCRAFT,
+        turbulence: str = "none",
+        seed: int = 0,
     ) -> None:
+        if turbulence != "none" and turbulence not in TURBULENCE_MILSPEC:
+            raise ValueError(f"turbulence must be none, {', '.join(TURBULENCE_MILSPEC)}, got {turbulence!r}")
+        self.turbulence = turbulence
+        self.seed = int(seed)
+        self._built = 0
         self.params = params if params is not None else HeliParams()
         self.rotor = SmallHelicopter(self.params)  # the rotor equations; its integrator is not used
         self.jsbsim_dt_s = float(jsbsim_dt_s)
@@ -110,6 +131,10 @@ class JSBSimHelicopter:
     @property
     def vehicle_radius_m(self) -> float:
         return self.params.vehicle_radius_m
+
+    @property
+    def makes_turbulence(self) -> bool:
+        return self.turbulence != "none"
 
     # ----------------------------------------------------------------------------------------------- JSBSim set-up
     def _new_fdm(self) -> _Vehicle:
@@ -128,9 +153,19 @@ class JSBSimHelicopter:
         if not ok:
             raise JSBSimModelError(self.aircraft_path, "JSBSim cannot load it")
         fdm.set_dt(self.jsbsim_dt_s)
+        if self.turbulence != "none":
+            w20_kt, severity = TURBULENCE_MILSPEC[self.turbulence]
+            fdm["atmosphere/turb-type"] = TURB_TYPE_MILSPEC
+            fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = w20_kt * KT_FPS
+            fdm["atmosphere/turbulence/milspec/severity"] = severity
         fdm["fcs/left-brake-cmd-norm"] = 1.0  # skids: the brake group held makes the contacts' friction static
         veh = _Vehicle(fdm)
         self._init_ic(veh, RotorcraftState())
+        # Set after run_ic (before, it does not take). JSBSim's minstd engine treats 0 as 1: a hash of (seed, n)
+        # in [1, 2^31 - 2] keeps every vehicle of every run its own sequence.
+        words = np.random.SeedSequence((self.seed, self._built)).generate_state(1)
+        fdm["atmosphere/randomseed"] = float(1 + int(words[0]) % (2**31 - 2))
+        self._built += 1
         mass_kg = fdm["inertia/mass-slugs"] * SLUG_KG
         inertia = tuple(fdm[f"inertia/i{a}-slugs_ft2"] * SLUG_FT2_KG_M2 for a in ("xx", "yy", "zz"))
         p = self.params
@@ -229,8 +264,11 @@ class JSBSimHelicopter:
         return veh
 
     # ----------------------------------------------------------------------------------------------- protocol
-    def step(self, state: RotorcraftState, controls: RotorControls, dt_s: float) -> RotorcraftState:
-        """Advance by dt_s with the controls held; JSBSim runs whole steps of jsbsim_dt_s (at least one)."""
+    def step(
+        self, state: RotorcraftState, controls: RotorControls, dt_s: float, wind_ned_m_s: Vec3 = CALM
+    ) -> RotorcraftState:
+        """Advance by dt_s with the controls and the wind held; JSBSim runs whole steps of jsbsim_dt_s (at least
+        one). The wind goes into JSBSim's atmosphere; its turbulence (if any) is added there."""
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             if dt_s == 0.0:
                 return state
@@ -240,10 +278,18 @@ class JSBSimHelicopter:
         fdm = veh.fdm
         h = self.jsbsim_dt_s
         cur = self._read_state(veh)
+        fdm["atmosphere/wind-north-fps"] = wind_ned_m_s[0] / FT_M
+        fdm["atmosphere/wind-east-fps"] = wind_ned_m_s[1] / FT_M
+        fdm["atmosphere/wind-down-fps"] = wind_ned_m_s[2] / FT_M
+        if not self.makes_turbulence or veh.last is not state:  # a fresh instance has no total wind of its own yet
+            veh.wind_ned_m_s = wind_ned_m_s
         for _ in range(max(1, round(dt_s / h))):
-            loads = self.rotor.loads(cur, controls)
+            loads = self.rotor.loads(cur, controls, veh.wind_ned_m_s)
             self._set_loads(fdm, loads.aero_force_frd_n, loads.moment_frd_n_m)
             fdm.run()
+            veh.wind_ned_m_s = (fdm["atmosphere/total-wind-north-fps"] * FT_M,
+                                fdm["atmosphere/total-wind-east-fps"] * FT_M,
+                                fdm["atmosphere/total-wind-down-fps"] * FT_M)  # fmt: skip
             da, db = loads.flapping_rate_rad_s
             veh.flapping = (veh.flapping[0] + h * da, veh.flapping[1] + h * db)
             veh.inflow_m_s, veh.tail_inflow_m_s = loads.inflow_m_s, loads.tail_inflow_m_s
@@ -254,13 +300,17 @@ class JSBSimHelicopter:
         self._pool[id(cur)] = veh
         return cur
 
-    def specific_force_frd_m_s2(self, state: RotorcraftState, controls: RotorControls) -> Vec3:
-        """(aero + ground reaction) / m in body axes; the ground reaction is JSBSim's when it owns this state."""
-        loads = self.rotor.loads(state, controls)
+    def specific_force_frd_m_s2(
+        self, state: RotorcraftState, controls: RotorControls, wind_ned_m_s: Vec3 = CALM
+    ) -> Vec3:
+        """(aero + ground reaction) / m in body axes; the ground reaction and the wind are JSBSim's when it owns
+        this state (its total wind, turbulence included), else the wind given."""
+        veh = self._pool.get(id(state))
+        owned = veh is not None and veh.last is state
+        loads = self.rotor.loads(state, controls, veh.wind_ned_m_s if owned else wind_ned_m_s)
         inv_m = 1.0 / self.params.mass_kg
         fx, fy, fz = (f * inv_m for f in loads.aero_force_frd_n)
-        veh = self._pool.get(id(state))
-        if veh is not None and veh.last is state:
+        if owned:
             k = LBF_N * inv_m
             fdm = veh.fdm
             return (fx + fdm["forces/fbx-gear-lbs"] * k, fy + fdm["forces/fby-gear-lbs"] * k,

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
+CALM: Vec3 = (0.0, 0.0, 0.0)  # no wind: the air mass at rest in the NED frame
 
 
 @dataclass(frozen=True, slots=True)
