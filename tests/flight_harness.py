@@ -19,6 +19,7 @@ from fcc.nav_state import euler_from_quat
 from hil_bridge.contract import ActuatorCommand, GpsFix, ObstacleScan, SensorSample, TrafficReport
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario
+from plant.sensors import SensorParams
 from plant.simulation import Simulation
 
 REL_INT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
@@ -40,8 +41,8 @@ class Record:
 
 
 class InProcessFlight:
-    def __init__(self, scenario: Scenario, seed: int = 0) -> None:
-        self.sim = Simulation(scenario, seed=seed)
+    def __init__(self, scenario: Scenario, seed: int = 0, sensor_params: SensorParams | None = None) -> None:
+        self.sim = Simulation(scenario, seed=seed, sensor_params=sensor_params or SensorParams())
         self.frame = LocalFrame(scenario.home)  # the plant's NED frame: where scenario coordinates live
         self.fcs = {v.sysid: FlightComputer() for v in self.sim.vehicles}
         self.records = {v.sysid: Record() for v in self.sim.vehicles}
