@@ -35,6 +35,7 @@ W20_KT = {"none": 0.0, "light": 15.0, "moderate": 30.0, "severe": 45.0}  # MIL-F
 TURBULENCE_LEVELS = tuple(W20_KT)
 MIN_TURBULENCE_SPEED_M_S = 1.0
 _H_MIN_FT, _H_MAX_FT = 10.0, 1000.0
+PARAMS_HEIGHT_STEP_M = 0.1  # a field re-evaluates its intensities and scales when the height moved this much
 _SQRT3 = math.sqrt(3.0)
 
 
@@ -127,16 +128,22 @@ def analytic_psd(freq_hz: np.ndarray, p: DrydenParams, speed_m_s: float) -> tupl
     )
 
 
-def _second_order(x1: float, x2: float, eta: float, n1: float, n2: float) -> tuple[float, float]:
+def _second_order(x1: float, x2: float, eta: float, e: float, n1: float, n2: float) -> tuple[float, float]:
     """Exact step of x1' = (-x1 + xi)/T, x2' = (-x2 + x1)/T (unit-variance output sqrt3 x1 + (1 - sqrt3) x2)
-    over eta = dt/T: transition e^-eta [[1, 0], [eta, 1]], covariance of the driven part [[I0, I1], [I1, I2]]."""
-    e = math.exp(-eta)
-    e2 = e * e
-    i0 = -0.5 * math.expm1(-2.0 * eta)
-    i1 = 0.25 * (1.0 - e2 * (1.0 + 2.0 * eta))
-    i2 = 0.25 * (1.0 - e2 * (1.0 + 2.0 * eta * (1.0 + eta)))
+    over eta = dt/T, e = exp(-eta): transition e [[1, 0], [eta, 1]], covariance of the driven part
+    [[I0, I1], [I1, I2]] with I_n = int_0^eta t^n e^-2t dt (a series for small eta, where the closed form cancels)."""
+    if eta < 1e-2:
+        e2t = eta * eta
+        i0 = eta - e2t + 2.0 / 3.0 * e2t * eta
+        i1 = e2t * (0.5 - 2.0 / 3.0 * eta + 0.5 * e2t)
+        i2 = e2t * eta * (1.0 / 3.0 - 0.5 * eta + 0.4 * e2t)
+    else:
+        e2 = e * e
+        i0 = 0.5 * (1.0 - e2)
+        i1 = 0.25 * (1.0 - e2 * (1.0 + 2.0 * eta))
+        i2 = 0.25 * (1.0 - e2 * (1.0 + 2.0 * eta * (1.0 + eta)))
     l11 = math.sqrt(i0)
-    l21 = i1 / l11 if l11 > 0.0 else 0.0
+    l21 = i1 / l11
     l22 = math.sqrt(max(i2 - l21 * l21, 0.0))
     return e * x1 + l11 * n1, e * (eta * x1 + x2) + l21 * n1 + l22 * n2
 
@@ -149,9 +156,9 @@ def turbulence_step(
     eta_u = dt_s * v / p.length_u_m
     eta_w = dt_s * v / p.length_w_m
     a = math.exp(-eta_u)
-    u = a * state.u + math.sqrt(-math.expm1(-2.0 * eta_u)) * noise[0]
-    v1, v2 = _second_order(state.v1, state.v2, eta_u, noise[1], noise[2])  # L_v = L_u at low altitude
-    w1, w2 = _second_order(state.w1, state.w2, eta_w, noise[3], noise[4])
+    u = a * state.u + math.sqrt(1.0 - a * a) * noise[0]
+    v1, v2 = _second_order(state.v1, state.v2, eta_u, a, noise[1], noise[2])  # L_v = L_u at low altitude
+    w1, w2 = _second_order(state.w1, state.w2, eta_w, math.exp(-eta_w), noise[3], noise[4])
     return TurbulenceState(u, v1, v2, w1, w2)
 
 
@@ -200,7 +207,8 @@ class WindField:
         self._turbulent = cfg.turbulence != "none"
         self._buf: list[float] = []
         self._i = 0
-        self._params: DrydenParams | None = None
+        self._params = dryden_params(0.0, cfg.turbulence) if self._turbulent else None
+        self._params_height_m = 0.0
         if self._turbulent:
             self.turbulence = stationary_turbulence(self._draw())
         self.wind_ned_m_s = self._total(self.t_s, 0.0)
@@ -221,7 +229,9 @@ class WindField:
             n += g * self._gust_dir[0]
             e += g * self._gust_dir[1]
         if self._turbulent:
-            self._params = dryden_params(height_m, self.config.turbulence)
+            if abs(height_m - self._params_height_m) > PARAMS_HEIGHT_STEP_M:
+                self._params = dryden_params(height_m, self.config.turbulence)
+                self._params_height_m = height_m
             tn, te, td = turbulence_ned(self.turbulence, self._params, self._axis_rad)
             n, e, d = n + tn, e + te, d + td
         return (n, e, d)
@@ -230,7 +240,8 @@ class WindField:
         """Step to t + dt_s for a vehicle now at `height_m` above the ground moving at `velocity_ned_m_s`."""
         self.t_s += dt_s
         if self._turbulent:
-            p = self._params if self._params is not None else dryden_params(height_m, self.config.turbulence)
+            p = self._params
+            assert p is not None
             w = self.wind_ned_m_s
             speed = math.hypot(velocity_ned_m_s[0] - w[0], velocity_ned_m_s[1] - w[1], velocity_ned_m_s[2] - w[2])
             self.turbulence = turbulence_step(self.turbulence, dt_s, p, speed, self._draw())

@@ -6,6 +6,8 @@
     `step` of 4 ms), median and p99, and the cost of `specific_force_frd_m_s2` (the sensor model calls it per step);
 (b) N = 1, 4, 16 vehicles stepped in a plain loop: vehicle steps per second and world steps per second, and the
     real-time factor that leaves at 250 Hz.
+(c) wind (issue 14): the steps of (a) calm and in 5 m/s with light Dryden turbulence in one run, the cost of
+    WindField.advance alone; JSBSim calm and with its own Milspec turbulence.
 """
 
 from __future__ import annotations
@@ -113,6 +115,47 @@ def main() -> None:
     from plant.dynamics.jsbsim_model import JSBSimHelicopter
 
     bench_single(JSBSimHelicopter(), trim, start, max(1, args.steps // 5))  # type: ignore[arg-type]
+    bench_wind(model, trim, start, args.steps)
+
+
+def bench_wind(model: SmallHelicopter, trim: RotorControls, start: RotorcraftState, steps: int) -> None:
+    """(c) the step cost with turbulence on: the same wiggled steps as (a), calm and in 5 m/s with light
+    turbulence (the wind field advanced every step), in one run."""
+    from dataclasses import replace as dc_replace
+
+    import numpy as np
+
+    from plant.dynamics.jsbsim_model import JSBSimHelicopter
+    from plant.wind import WindConfig, WindField
+
+    clock = time.perf_counter
+    field = WindField(WindConfig(5.0, 270.0, "light"), np.random.default_rng(0))
+    calm_costs, field_costs, step_costs = [], [], []
+    calm = windy = start
+    for k in range(steps):
+        if k % 500 == 0:
+            calm = windy = start
+        controls = wiggle(trim, k)
+        t0 = clock()
+        calm = model.step(calm, controls, DT_S)
+        t1 = clock()
+        wind = field.advance(DT_S, -windy.position_ned_m[2], windy.velocity_ned_m_s)
+        t2 = clock()
+        windy = model.step(windy, controls, DT_S, wind)
+        t3 = clock()
+        calm_costs.append((t1 - t0) * 1e6)
+        field_costs.append((t2 - t1) * 1e6)
+        step_costs.append((t3 - t2) * 1e6)
+    print(f"(c) wind: {steps} steps as (a), calm against 5 m/s from 270 with light Dryden turbulence")
+    for name, costs in (("calm step", calm_costs), ("WindField.advance", field_costs), ("step in wind", step_costs)):
+        costs.sort()
+        print(f"    {name:18s} median {statistics.median(costs):6.1f} us   p99 {percentile(costs, 0.99):6.1f} us")
+    jsb = (("JSBSim calm", JSBSimHelicopter()), ("JSBSim Milspec light", JSBSimHelicopter(turbulence="light")))
+    for name, m in jsb:
+        s, t0 = dc_replace(start), clock()
+        for k in range(steps // 5):
+            s = m.step(s, wiggle(trim, k), DT_S, (0.0, 5.0, 0.0))
+        print(f"    {name:20s} {(clock() - t0) * 1e6 / (steps // 5):6.1f} us per step (mean of {steps // 5})")
 
 
 if __name__ == "__main__":
