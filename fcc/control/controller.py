@@ -76,20 +76,22 @@ class HeliController:
 
     def reset(self) -> None:
         """Forget integrators, held targets and the last output (on arming)."""
-        self._integ_fwd = 0.0
-        self._integ_side = 0.0
+        self._integ_n = 0.0  # the speed loop's integrators, held in the NE frame (see update)
+        self._integ_e = 0.0
         self._integ_yaw = 0.0
         self._integ_col = 0.0
         self._hold_ne: tuple[float, float] | None = None
         self._hold_down: float | None = None
         self._hold_yaw: float | None = None
         self._last: Actuators | None = None
-        self._cmds = (0.0, 0.0, 0.0, 0.0, (0.0, 0.0))
+        self._cmds = (0.0, 0.0, 0.0, 0.0, (0.0, 0.0), 0.0)
 
     @property
     def state(self) -> LoopState:
-        roll, pitch, rate, down_rate, vel = self._cmds
-        return LoopState(self._integ_fwd, self._integ_side, self._integ_yaw, self._integ_col, roll, pitch, rate,
+        roll, pitch, rate, down_rate, vel, yaw = self._cmds
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        integ_fwd, integ_side = cy * self._integ_n + sy * self._integ_e, cy * self._integ_e - sy * self._integ_n
+        return LoopState(integ_fwd, integ_side, self._integ_yaw, self._integ_col, roll, pitch, rate,
                          down_rate, vel, self.invalid_inputs)  # fmt: skip
 
     def _safe(self) -> Actuators:
@@ -141,12 +143,16 @@ class HeliController:
             ve_c += dve
         vn_c, ve_c = limit_norm(vn_c, ve_c, g.speed.max_speed_m_s)
 
-        # Speeds in the heading frame -> roll and pitch commands -> cyclic
+        # Speeds in the heading frame -> roll and pitch commands -> cyclic. The speed integrators are kept in the
+        # NE frame and turned into the heading frame each cycle: what they learn is mostly a steady wind's drag (the
+        # airframe's own trim is the feed-forward), which stays put in NE as the heading turns.
         cy, sy = math.cos(yaw), math.sin(yaw)
         roll_c, pitch_c, integ_f, integ_s = speed_attitude(
             g.speed, g.attitude.max_tilt_rad, g.trim, cy * vn_c + sy * ve_c, cy * ve_c - sy * vn_c,
-            cy * vn + sy * ve, cy * ve - sy * vn, self._integ_fwd, self._integ_side, dt, hold,
+            cy * vn + sy * ve, cy * ve - sy * vn, cy * self._integ_n + sy * self._integ_e,
+            cy * self._integ_e - sy * self._integ_n, dt, hold,
         )  # fmt: skip
+        integ_n, integ_e = cy * integ_f - sy * integ_s, sy * integ_f + cy * integ_s
         lat, lon = attitude_cyclic(g.attitude, g.trim, roll_c, pitch_c, roll, pitch, p, q)
 
         # Vertical: height -> down-rate command -> collective
@@ -193,8 +199,8 @@ class HeliController:
         # Belt and braces: whatever slipped through (inf - inf in a setpoint), never fly a NaN
         if not math.isfinite(lat + lon + tail + col + integ_f + integ_s + integ_c + integ_y):
             return self._safe()
-        self._integ_fwd, self._integ_side, self._integ_col, self._integ_yaw = integ_f, integ_s, integ_c, integ_y
-        self._cmds = (roll_c, pitch_c, r_c, vd_c, (vn_c, ve_c))
+        self._integ_n, self._integ_e, self._integ_col, self._integ_yaw = integ_n, integ_e, integ_c, integ_y
+        self._cmds = (roll_c, pitch_c, r_c, vd_c, (vn_c, ve_c), yaw)
         out = Actuators(lat, lon, tail, col)
         self._last = out
         return out
