@@ -105,8 +105,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                      "--duration-s", str(options.duration_s)]  # fmt: skip
         if not options.lockstep:
             plant_cmd.append("--realtime")
-        plant_cmd += [a for flag, value in (("--wind", options.wind), ("--turbulence", options.turbulence))
-                      if value is not None for a in (flag, value)]  # fmt: skip
+        plant_cmd += [f"{flag}={value}" for flag, value in (("--wind", options.wind),
+                      ("--turbulence", options.turbulence)) if value is not None]  # fmt: skip
         plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr)
         fccs: dict[int, subprocess.Popen[str]] = {}

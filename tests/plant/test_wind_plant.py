@@ -204,6 +204,16 @@ def test_bad_flags_are_one_line_errors(
     assert not (tmp_path / "veh1").exists(), "nothing started"
 
 
+def test_ruav_sim_checks_the_flags_before_starting_anything(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
+    from ruav_sim.runner import main as sim_main
+
+    out = tmp_path / "out"
+    assert sim_main(["scenarios/paper_case1.toml", "--wind", "5@400", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("ruav-sim: command line: --wind: direction must be in [0, 360]")
+    assert not out.exists()
+
+
 def test_state_unchanged_on_ground_in_wind() -> None:
     # the skids hold a disarmed vehicle in 10 m/s of wind
     sim = Simulation(windy(WindConfig(10.0, 0.0, "moderate")), seed=1)
