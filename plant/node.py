@@ -25,7 +25,7 @@ from hil_bridge.lockstep import LockstepServer
 from hil_bridge.serial_line import LinkClosed, VirtualSerialLine
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_config
 from plant.flightgear.sender import FlightGearConfig, FlightGearSender
-from plant.scenario import Scenario, ScenarioError, default_scenario, load_scenario
+from plant.scenario import Scenario, ScenarioError, default_scenario, load_scenario, with_wind_flags
 from plant.simulation import Simulation
 from plant.truth_log import TruthLog
 
@@ -238,6 +238,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--pause-at-s", type=float, help="hold simulated time at this instant until SIGUSR1 (for a GCS "
                    "to set up missions at a deterministic instant)")
     add_flightgear_arguments(p)
+    # --- wind (issue 14; docs/plant-world.md): override the scenario's [world] wind
+    p.add_argument("--wind", metavar="SPEED@FROM_DEG", help="steady wind, m/s from a direction (e.g. 5@270)")
+    p.add_argument("--turbulence", metavar="LEVEL", help="Dryden turbulence: none, light, moderate or severe")
     return p.parse_args(argv)
 
 
@@ -245,6 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     try:
         scenario: Scenario = load_scenario(args.scenario) if args.scenario else default_scenario(args.vehicles or 1)
+        scenario = with_wind_flags(scenario, args.wind, args.turbulence)
     except ScenarioError as exc:
         print(f"ruav-plant: {exc}", file=sys.stderr)
         return 2
@@ -257,7 +261,8 @@ def main(argv: list[str] | None = None) -> int:
         from plant.dynamics.jsbsim_model import JSBSimHelicopter, JSBSimModelError
 
         try:
-            sim = Simulation(scenario, rate_hz=args.rate_hz, seed=seed, model=JSBSimHelicopter())
+            model = JSBSimHelicopter(turbulence=scenario.world.wind.turbulence, seed=seed)  # JSBSim's own Dryden
+            sim = Simulation(scenario, rate_hz=args.rate_hz, seed=seed, model=model)
         except JSBSimModelError as exc:
             print(f"ruav-plant: {exc}", file=sys.stderr)
             return 2

@@ -30,7 +30,7 @@ from gcs import items as gi
 from hil_bridge.geo import LocalFrame
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_argv, flightgear_config
 from plant.flightgear.sender import FlightGearConfig
-from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario
+from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario, with_wind_flags
 from ruav_sim.figures import draw
 
 SETUP_AT_S = 6.0  # simulated time at which missions are set up: the estimators have converged by then
@@ -52,6 +52,8 @@ class SimOptions:
     quiet: bool = False
     wall_timeout_s: float = 900.0
     flightgear: FlightGearConfig | None = None  # passed on to the plant (docs/flightgear.md)
+    wind: str | None = None  # --wind SPEED@FROM_DEG over the scenario's [world] wind (issue 14)
+    turbulence: str | None = None  # --turbulence LEVEL
 
 
 def mission_for(spec: VehicleSpec, frame: LocalFrame) -> list[gi.MissionItem]:
@@ -97,7 +99,7 @@ class _Lines:
 
 def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> dict:
     """Fly a scenario; the summary (also written to OUT/summary.json)."""
-    scenario = load_scenario(scenario_path)
+    scenario = with_wind_flags(load_scenario(scenario_path), options.wind, options.turbulence)
     out.mkdir(parents=True, exist_ok=True)
     if not (out / "scenario.toml").exists() or not (out / "scenario.toml").samefile(scenario_path):
         shutil.copyfile(scenario_path, out / "scenario.toml")  # ruav-replay draws its obstacles from it
@@ -112,6 +114,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         if not options.lockstep:
             plant_cmd.append("--realtime")
         plant_cmd += flightgear_argv(options.flightgear)
+        plant_cmd += [f"{flag}={value}" for flag, value in (("--wind", options.wind),
+                      ("--turbulence", options.turbulence)) if value is not None]  # fmt: skip
         plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr, echo=options.flightgear is not None)
         fccs: dict[int, subprocess.Popen[str]] = {}
@@ -264,6 +268,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="also send each FCC's telemetry here, e.g. udpout:127.0.0.1:14550 for QGroundControl")
     p.add_argument("--no-avoidance", action="store_true", help="fly with the steering behaviours off")
     add_flightgear_arguments(p)
+    p.add_argument("--wind", metavar="SPEED@FROM_DEG", help="steady wind over the scenario's (e.g. 5@270)")
+    p.add_argument("--turbulence", metavar="LEVEL", help="Dryden turbulence: none, light, moderate or severe")
     args = p.parse_args(argv)
     if not args.scenario.exists():
         print(f"ruav-sim: {args.scenario}: no such file", file=sys.stderr)
@@ -271,7 +277,8 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or Path("out") / args.scenario.stem
     opts = SimOptions(model=args.model, lockstep=args.lockstep, duration_s=args.duration_s,
                       extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance,
-                      flightgear=flightgear_config(args))  # fmt: skip
+                      flightgear=flightgear_config(args), wind=args.wind,
+                      turbulence=args.turbulence)  # fmt: skip
     print(f"ruav-sim: {args.scenario} -> {out}/", flush=True)
     try:
         summary = run(args.scenario, out, opts)
