@@ -28,7 +28,7 @@ from enum import IntEnum
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from fcc.avoidance import Avoider, ObstacleSet
+from fcc.avoidance import AvoiderProtocol, ObstacleSet
 from fcc.control.setpoint import ControlSetpoint
 from fcc.guidance import GuidanceParams, leg_guidance
 from fcc.mission import MissionItem, MissionSequencer
@@ -100,8 +100,9 @@ class Commander:
         self._rtl_phase = ""
         self._land_point: NE | None = None
         self._dt_s = 0.0
-        # Steering behaviours (fcc.avoidance), given by the flight computer: the avoider and the obstacle picture.
-        self.avoider: Avoider | None = None
+        # Obstacle avoidance (fcc.avoidance), given by the flight computer: the avoider OA_ALGO selects and the
+        # obstacle picture.
+        self.avoider: AvoiderProtocol | None = None
         self.picture: ObstacleSet | None = None
 
     # --- inputs from the node ---------------------------------------------------------------------------------
@@ -433,7 +434,7 @@ class Commander:
         if self.avoider is not None and self.picture is not None and len(self.picture):
             avoid = self.avoider.update((nav.position_ned_m[0], nav.position_ned_m[1]),
                                         (nav.velocity_ned_m_s[0], nav.velocity_ned_m_s[1]), velocity, self.picture,
-                                        nav.time_usec, max_speed_m_s=self.speed_m_s)  # fmt: skip
+                                        nav.time_usec, max_speed_m_s=self.speed_m_s, goal_ne_m=target)  # fmt: skip
             if avoid.active:
                 velocity = avoid.velocity_ne_m_s
                 if math.hypot(*velocity) > 0.5:  # the nose along the avoiding course

@@ -13,18 +13,18 @@ from fcc.avoidance import (
     KNOWN,
     SENSED,
     TRAFFIC,
-    Avoider,
     ObstacleSet,
     ScanTracker,
     TrafficTable,
     fuse,
+    make_avoider,
     obstacles_from_fence,
 )
 from fcc.commander import Commander, CommanderParams, FlightMode
 from fcc.control.controller import HeliController
 from fcc.control.setpoint import Actuators
 from fcc.estimation import Estimator
-from fcc.fcc_params import avoidance_params, commander_params, estimator_config, make_registry
+from fcc.fcc_params import avoider_params, commander_params, estimator_config, make_registry
 from fcc.mission import MissionItem
 from fcc.nav_state import NavState
 from fcc.params import ParamRegistry
@@ -59,7 +59,7 @@ class FlightComputer:
         self.known = ObstacleSet.empty()
         self.tracker = ScanTracker()
         self.traffic = TrafficTable(radius_m=self.params.get("OA_ADSB_RAD_M"))
-        self.commander.avoider = Avoider(avoidance_params(self.params))
+        self.commander.avoider = make_avoider(avoider_params(self.params))  # OA_ALGO
         self.commander.picture = ObstacleSet.empty()
 
     def apply_params(self) -> None:
@@ -67,10 +67,21 @@ class FlightComputer:
         cp: CommanderParams = commander_params(self.params)
         self.commander.params = cp
         self.commander.speed_m_s = cp.cruise_speed_m_s
-        self.commander.avoider = Avoider(avoidance_params(self.params))
+        self._apply_avoider()
         self.traffic.radius_m = self.params.get("OA_ADSB_RAD_M")
         self._rebuild_picture()
         self.estimator.reconfigure(estimator_config(self.params))
+
+    def _apply_avoider(self) -> None:
+        """The same algorithm takes its new parameters in place, keeping what it holds (an obstacle being passed
+        stays held across a PARAM_SET of anything); another OA_ALGO starts afresh."""
+        params = avoider_params(self.params)
+        avoider = self.commander.avoider
+        if avoider is not None and type(params) is type(avoider.params):
+            if params != avoider.params:
+                avoider.params = params
+            return
+        self.commander.avoider = make_avoider(params)
 
     @property
     def time_usec(self) -> int:

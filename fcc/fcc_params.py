@@ -9,7 +9,16 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from fcc.avoidance import ALL_SOURCES, AvoidanceParams
+from fcc.avoidance import (
+    ALGORITHM_NAMES,
+    ALGORITHMS,
+    ALL_SOURCES,
+    DEFAULT_ALGORITHM,
+    ApfParams,
+    AvoidanceParams,
+    AvoiderParams,
+    OrcaParams,
+)
 from fcc.commander import CommanderParams
 from fcc.estimation import EstimatorConfig
 from fcc.estimation.inertial_nav import InertialNavGains
@@ -43,15 +52,15 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("FS_GPS_TIMEOUT_S", _E.gps_timeout_s, 0.2, 10.0, "s", "no valid GPS fix this long: GPS lost"),
     ParamSpec("EKF_GPS_DELAY_S", _N.gps_delay_s, 0.0, 0.5, "s", "GPS receiver latency"),
     ParamSpec("EKF_MAG_DECL_DEG", math.degrees(_E.declination_rad), -180.0, 180.0, "deg", "magnetic declination"),
-    ParamSpec("OA_ENABLE", 1, 0, 1, "", "steering-behaviour obstacle avoidance on", integer=True),
+    ParamSpec("OA_ENABLE", 1, 0, 1, "", "obstacle avoidance on (the OA_ALGO algorithm)", integer=True),
+    ParamSpec("OA_ALGO", ALGORITHMS[DEFAULT_ALGORITHM], 0, max(ALGORITHMS.values()), "",
+              "avoider: " + ", ".join(f"{v} {k}" for k, v in ALGORITHMS.items()), integer=True),  # fmt: skip
     ParamSpec("OA_SOURCES", ALL_SOURCES, 0, ALL_SOURCES, "", "obstacles avoided: 1 fence, 2 range scan, 4 ADS-B",
               integer=True),  # fmt: skip
     ParamSpec("OA_LDMIN_M", _A.l_dmin_m, 1.0, 100.0, "m", "detection box minimum length l_dmin"),
     ParamSpec("OA_SL_S", _A.look_ahead_s, 0.0, 20.0, "s", "detection box look-ahead S_l (l_d = l_dmin + G_s S_l)"),
     ParamSpec("OA_BW_M_S", _A.braking_weight_m_s, 0.0, 5.0, "m/s", "braking weight B_w"),
-    # The margin flown is wider than the 1.0 m a run is judged by (DESIGN.md section 5): a helicopter tracks an
-    # avoidance path to within about half a metre, and that must not come out of the required clearance.
-    ParamSpec("OA_MARGIN_M", 1.6, 0.0, 10.0, "m", "safety margin around the vehicle"),
+    ParamSpec("OA_MARGIN_M", _A.safety_margin_m, 0.0, 10.0, "m", "safety margin around the vehicle (every OA_ALGO)"),
     ParamSpec("OA_LAT_GAIN", _A.lateral_gain_1_s, 0.0, 5.0, "1/s", "lateral force L_f (m) to speed (m/s)"),
     ParamSpec("OA_ADSB_RAD_M", 0.775, 0.1, 50.0, "m", "radius assumed for an ADS-B target"),
 )
@@ -94,6 +103,19 @@ def avoidance_params(r: ParamRegistry) -> AvoidanceParams:
         lateral_gain_1_s=r.get("OA_LAT_GAIN"),
         max_speed_m_s=r.get("NAV_SPEED_M_S"),
     )
+
+
+def avoider_params(r: ParamRegistry) -> AvoiderParams:
+    """The parameters of the avoider OA_ALGO selects (None: none, or OA_ENABLE 0); their type says which."""
+    name = ALGORITHM_NAMES[int(r.get("OA_ALGO"))]
+    if not r.get("OA_ENABLE") or name == "none":
+        return None
+    sources, margin, vmax = int(r.get("OA_SOURCES")), r.get("OA_MARGIN_M"), r.get("NAV_SPEED_M_S")
+    if name == "apf":
+        return ApfParams(sources=sources, safety_margin_m=margin, max_speed_m_s=vmax)
+    if name == "orca":
+        return OrcaParams(sources=sources, safety_margin_m=margin, max_speed_m_s=vmax)
+    return avoidance_params(r)
 
 
 def estimator_config(r: ParamRegistry) -> EstimatorConfig:

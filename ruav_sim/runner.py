@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import gcs
+from fcc.avoidance import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_code
 from gcs import items as gi
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario
@@ -46,6 +47,7 @@ class SimOptions:
     duration_s: float = 400.0  # simulated seconds at most
     extra_gcs: tuple[str, ...] = ()
     avoidance: bool = True
+    avoider: str = DEFAULT_ALGORITHM  # OA_ALGO by name (fcc.avoidance.ALGORITHMS)
     quiet: bool = False
     wall_timeout_s: float = 900.0
 
@@ -113,7 +115,7 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
             if plant.poll() is not None:
                 raise SetupError(f"ruav-plant exited: {' '.join(plant_err.lines)[-300:]}")
             params = out / "fcc_params.parm"
-            params.write_text(f"OA_ENABLE {1 if options.avoidance else 0}\n")
+            params.write_text(f"OA_ENABLE {1 if options.avoidance else 0}\nOA_ALGO {algorithm_code(options.avoider)}\n")
             for s in sysids:
                 port = free_udp_port()
                 cmd = [sys.executable, "-m", "fcc", "--hil", f"{pty_dir}/veh{s}", "--sysid", str(s),
@@ -253,14 +255,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, help="output directory (default out/SCENARIO)")
     p.add_argument("--gcs", action="append", default=[], metavar="URL",
                    help="also send each FCC's telemetry here, e.g. udpout:127.0.0.1:14550 for QGroundControl")
-    p.add_argument("--no-avoidance", action="store_true", help="fly with the steering behaviours off")
+    p.add_argument("--no-avoidance", action="store_true", help="fly with obstacle avoidance off")
+    p.add_argument("--avoider", choices=list(ALGORITHMS), default=DEFAULT_ALGORITHM,
+                   help=f"the FCCs' avoidance algorithm, OA_ALGO (default {DEFAULT_ALGORITHM})")
     args = p.parse_args(argv)
     if not args.scenario.exists():
         print(f"ruav-sim: {args.scenario}: no such file", file=sys.stderr)
         return 2
     out = args.out or Path("out") / args.scenario.stem
     opts = SimOptions(model=args.model, lockstep=args.lockstep, duration_s=args.duration_s,
-                      extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance)  # fmt: skip
+                      extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance, avoider=args.avoider)  # fmt: skip
     print(f"ruav-sim: {args.scenario} -> {out}/", flush=True)
     try:
         summary = run(args.scenario, out, opts)

@@ -82,7 +82,6 @@ class ObstacleSet:
     vz: NDArray[np.complex128] = field(init=False, repr=False)
     vconj: NDArray[np.complex128] = field(init=False, repr=False)
     moving: bool = field(init=False)  # any obstacle with a velocity
-    cache: dict[tuple[float, float], tuple[FloatArray, FloatArray]] = field(init=False, repr=False)  # by steering
 
     def __post_init__(self) -> None:
         c, v = self.centers_ne_m, self.velocities_ne_m_s
@@ -99,7 +98,6 @@ class ObstacleSet:
         object.__setattr__(self, "vz", vz)
         object.__setattr__(self, "vconj", vc)
         object.__setattr__(self, "moving", bool(n and np.any(v != 0.0)))
-        object.__setattr__(self, "cache", {})
 
     @classmethod
     def build(

@@ -15,7 +15,8 @@ numpy expression over all of them; the chosen obstacle is then worked out in pla
   / l_d along the (relative) velocity; rotated back to NED.
 * ``avoidance_waypoint``: the tangent point from the vehicle to the circle of radius E_br + a margin around the
   obstacle on the chosen side (for a mover: in the frame moving with it).
-* ``Avoider``: per FCC cycle, the guidance's desired velocity in, the command out (docs/avoidance.md).
+* ``SteeringAvoider`` (``OA_ALGO`` 1, the default): per FCC cycle, the guidance's desired velocity in, the command
+  out (docs/avoidance.md); one implementation of ``fcc.avoidance.base.AvoiderProtocol``.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fcc.avoidance.base import SAFETY_MARGIN_M, AvoidanceCommand
 from fcc.avoidance.obstacles import ALL_SOURCES, RUAV_RADIUS_M, Obstacle, ObstacleSet
 
 NE = tuple[float, float]
@@ -40,7 +42,7 @@ class AvoidanceParams:
     look_ahead_s: float = 3.0  # S_l of eq. 22
     braking_weight_m_s: float = 1.0  # B_w: the speed taken off at contact
     vehicle_radius_m: float = RUAV_RADIUS_M
-    safety_margin_m: float = 1.0
+    safety_margin_m: float = SAFETY_MARGIN_M  # OA_MARGIN_M
     lateral_gain_1_s: float = 0.5  # L_f (m) -> m/s
     max_avoid_speed_m_s: float = 3.0  # limit of the force's velocity correction
     max_speed_m_s: float = 5.0  # envelope of the command when the caller gives none
@@ -85,9 +87,9 @@ class Detection:
 
 
 @dataclass(frozen=True, slots=True)
-class AvoidanceOutput:
-    velocity_ne_m_s: NE  # the command: the guidance's desired velocity when inactive
-    active: bool = False
+class AvoidanceOutput(AvoidanceCommand):
+    """The steering behaviours' command (velocity_ne_m_s, active) with what the box method worked out."""
+
     target_ne_m: NE | None = None  # the avoidance waypoint being flown around the obstacle
     obstacle_index: int = -1
     side: int = 0  # RIGHT, LEFT, or 0 (inactive, or braking because both sides are blocked)
@@ -118,19 +120,19 @@ def _centers(obstacles: ObstacleSet, at_usec: int | None) -> np.ndarray:
     return obstacles.z
 
 
-def _arrays(obstacles: ObstacleSet, p: AvoidanceParams) -> tuple[np.ndarray, np.ndarray]:
-    """E_br = r + half width, and r + l_dmin, per obstacle; cached in the set for these parameters."""
-    key = (p.half_width_m, p.l_dmin_m)
-    got = obstacles.cache.get(key)
-    if got is None:
-        got = (obstacles.radii_m + key[0], obstacles.radii_m + key[1])
-        obstacles.cache[key] = got
-    return got
+Derived = tuple[np.ndarray, np.ndarray]  # E_br and r + l_dmin per obstacle
 
 
-def _detect_core(obstacles: ObstacleSet, p: AvoidanceParams, w: complex, d: np.ndarray, exclude: int) -> int:
+def _arrays(obstacles: ObstacleSet, p: AvoidanceParams) -> Derived:
+    """E_br = r + half width, and r + l_dmin, per obstacle (``SteeringAvoider`` keeps them per picture)."""
+    return obstacles.radii_m + p.half_width_m, obstacles.radii_m + p.l_dmin_m
+
+
+def _detect_core(
+    obstacles: ObstacleSet, p: AvoidanceParams, w: complex, d: np.ndarray, exclude: int, derived: Derived
+) -> int:
     """The index of the closest threat (ODA steps 1-6) for own velocity w and relative positions d, or -1."""
-    e, r_lmin = _arrays(obstacles, p)
+    e, r_lmin = derived
     if not obstacles.moving:  # one box, along the vehicle's own velocity
         s = abs(w)
         if s == 0.0:
@@ -242,7 +244,7 @@ def detect(
     w = _own_velocity(velocity_ne_m_s, desired_direction_ne, params)
     zp = complex(position_ne_m[0], position_ne_m[1])
     z = _centers(obstacles, at_usec)
-    k = _detect_core(obstacles, params, w, z - zp, exclude)
+    k = _detect_core(obstacles, params, w, z - zp, exclude, _arrays(obstacles, params))
     return None if k < 0 else _engage(obstacles, k, zp, w, z.item(k), params)
 
 
@@ -325,13 +327,13 @@ def _to_ground(zp: complex, det: Detection, t_rel: complex) -> complex:
 
 
 def _path_blocked(
-    obstacles: ObstacleSet, p: AvoidanceParams, d: np.ndarray, seg: complex, speed: float, exclude: int
+    obstacles: ObstacleSet, p: AvoidanceParams, d: np.ndarray, seg: complex, speed: float, exclude: int, e: np.ndarray
 ) -> bool:
-    """Whether the straight path ``seg`` (from the vehicle, flown at ``speed``) enters some E_br; d: centers - own."""
+    """Whether the straight path ``seg`` (from the vehicle, flown at ``speed``) enters some E_br (``e``);
+    d: centers - own."""
     length = abs(seg)
     if length < 1e-6:
         return False
-    e = _arrays(obstacles, p)[0]
     if obstacles.moving:  # each obstacle's frame: the path relative to it, rotated onto its x axis
         rel = seg - obstacles.vz * (length / max(speed, p.hover_speed_m_s))
         rl = np.abs(rel)
@@ -363,18 +365,20 @@ def path_clear(
         return True
     zp = complex(position_ne_m[0], position_ne_m[1])
     seg = complex(target_ne_m[0], target_ne_m[1]) - zp
-    return not _path_blocked(obstacles, params, _centers(obstacles, at_usec) - zp, seg, speed_m_s, exclude)
+    d = _centers(obstacles, at_usec) - zp
+    return not _path_blocked(obstacles, params, d, seg, speed_m_s, exclude, _arrays(obstacles, params)[0])
 
 
 def _choose_side(
-    zp: complex, det: Detection, obstacles: ObstacleSet, p: AvoidanceParams, first: int, speed: float, d: np.ndarray
+    zp: complex, det: Detection, obstacles: ObstacleSet, p: AvoidanceParams, first: int, speed: float, d: np.ndarray,
+    e: np.ndarray,
 ) -> int:
     for s in (first, -first):
         t_rel = _waypoint_rel(zp, det, p, s)
         dist = abs(t_rel)
         if dist > 1e-6:
             t_rel *= (dist + det.e_br_m) / dist  # the way to the waypoint and on along the tangent by E_br
-        if not _path_blocked(obstacles, p, d, _to_ground(zp, det, t_rel) - zp, speed, det.index):
+        if not _path_blocked(obstacles, p, d, _to_ground(zp, det, t_rel) - zp, speed, det.index, e):
             return s
     return 0
 
@@ -394,7 +398,8 @@ def choose_side(
     first = detection.side if preferred is None else preferred
     speed = math.hypot(*detection.relative_velocity_ne_m_s) if speed_m_s is None else speed_m_s
     zp = complex(position_ne_m[0], position_ne_m[1])
-    return _choose_side(zp, detection, obstacles, params, first, speed, _centers(obstacles, at_usec) - zp)
+    d = _centers(obstacles, at_usec) - zp
+    return _choose_side(zp, detection, obstacles, params, first, speed, d, _arrays(obstacles, params)[0])
 
 
 def avoidance_waypoint(
@@ -464,11 +469,12 @@ def _tangent_velocity(t_rel: complex, det: Detection, desired: complex, vmax: fl
     return vo + u * min(want, max(lam_max, 0.0))
 
 
-class Avoider:
-    """ODA + OAA per FCC cycle. Pure: no I/O, the time is passed in.
+class SteeringAvoider:
+    """ODA + OAA per FCC cycle (``OA_ALGO`` 1). Pure: no I/O, the time is passed in.
 
     Holds the obstacle being avoided (by source and id, so a rebuilt picture keeps it) and its side until it is
-    passed, so the side does not dither; then the guidance's desired velocity passes through unchanged.
+    passed, so the side does not dither; then the guidance's desired velocity passes through unchanged. The
+    parameters can be replaced between cycles (``params = ...``, after a PARAM_SET) without losing the hold.
     """
 
     def __init__(self, params: AvoidanceParams = DEFAULT_PARAMS) -> None:
@@ -477,6 +483,7 @@ class Avoider:
         self._hint = -1  # its index in the last set
         self._side = 0
         self.engaged_usec: int | None = None  # when the held obstacle was engaged
+        self._derived: tuple[ObstacleSet, AvoidanceParams, Derived] | None = None  # of the last picture
 
     @property
     def holding(self) -> tuple[int, int] | None:
@@ -486,6 +493,14 @@ class Avoider:
     def reset(self) -> None:
         self._held, self._hint, self._side, self.engaged_usec = None, -1, 0, None
 
+    def _arrays_for(self, obstacles: ObstacleSet) -> Derived:
+        """E_br and r + l_dmin of this picture, worked out once per picture and parameter set."""
+        got = self._derived
+        if got is None or got[0] is not obstacles or got[1] is not self.params:
+            got = (obstacles, self.params, _arrays(obstacles, self.params))
+            self._derived = got
+        return got[2]
+
     def update(
         self,
         position_ne_m: NE,
@@ -494,18 +509,21 @@ class Avoider:
         obstacles: ObstacleSet,
         now_usec: int,
         max_speed_m_s: float | None = None,
+        goal_ne_m: NE | None = None,
     ) -> AvoidanceOutput:
-        """The velocity command for this cycle from the guidance's desired velocity (docs/avoidance.md)."""
+        """The velocity command for this cycle from the guidance's desired velocity (docs/avoidance.md); the box
+        method does not use the goal."""
         p = self.params
         if not p.enabled or len(obstacles) == 0:
             if self._held is not None:
                 self.reset()
             return AvoidanceOutput(velocity_ne_m_s=desired_velocity_ne_m_s)  # inactive: the guidance's command
+        derived = self._arrays_for(obstacles)
         w = _own_velocity(velocity_ne_m_s, desired_velocity_ne_m_s, p)
         zp = complex(position_ne_m[0], position_ne_m[1])
         z = _centers(obstacles, now_usec)
         d = z - zp
-        k = _detect_core(obstacles, p, w, d, -1)
+        k = _detect_core(obstacles, p, w, d, -1, derived)
         det = None if k < 0 else _engage(obstacles, k, zp, w, z.item(k), p)
         held: Detection | None = None  # the obstacle held from earlier cycles, not yet passed
         if self._held is not None:
@@ -529,7 +547,7 @@ class Avoider:
         self._hint = cur.index
         vmax = p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s
         desired = complex(desired_velocity_ne_m_s[0], desired_velocity_ne_m_s[1])
-        side = _choose_side(zp, cur, obstacles, p, side, max(abs(desired), p.hover_speed_m_s), d)
+        side = _choose_side(zp, cur, obstacles, p, side, max(abs(desired), p.hover_speed_m_s), d, derived[0])
         if side == 0:  # both ways around blocked: brake
             self._side = cur.side
             return AvoidanceOutput(
@@ -557,3 +575,6 @@ class Avoider:
             braking=False,
             detection=cur,
         )
+
+
+Avoider = SteeringAvoider  # the name the steering behaviours had before the seam (tests, tools/bench_avoid.py)

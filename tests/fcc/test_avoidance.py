@@ -97,8 +97,8 @@ def test_the_closest_intersection_wins_not_the_closest_center() -> None:
 
 
 def test_inside_the_expanded_circle_the_far_intersection_is_taken() -> None:
-    det = detect(ORIGIN, NORTH_5, static((1.0, 0.0, 2.0)), P)  # E_br 3.775: the vehicle is inside it
-    assert det is not None and det.x_ip_m == pytest.approx(1.0 + 3.775)
+    det = detect(ORIGIN, NORTH_5, static((1.0, 0.0, 2.0)), P)  # E_br 4.375: the vehicle is inside it
+    assert det is not None and det.x_ip_m == pytest.approx(1.0 + 2.0 + R_VEH + MARGIN)
 
 
 def test_hovering_the_box_looks_toward_the_target() -> None:
@@ -233,8 +233,9 @@ def test_passed_once_behind_or_clear_of_the_path() -> None:
     o = static((20.0, 0.0, 2.5)).get(0)
     assert not passed((10.0, 0.0), NORTH_5, o, P), "ahead on the path"
     assert passed((21.0, 4.0), NORTH_5, o, P), "its center is behind"
-    assert passed((10.0, 5.0), NORTH_5, o, P), "the straight path clears E_br + the release margin"
-    assert not passed((10.0, 4.3), NORTH_5, o, P), "inside the release margin"
+    release = 2.5 + R_VEH + MARGIN + P.release_margin_m
+    assert passed((10.0, release + 0.4), NORTH_5, o, P), "the straight path clears E_br + the release margin"
+    assert not passed((10.0, release - 0.27), NORTH_5, o, P), "inside the release margin"
 
 
 def test_avoider_holds_its_side_while_avoiding() -> None:
