@@ -90,6 +90,7 @@ def fly(scenario: Scenario, avoider: str = "steering", avoidance: bool = True, d
     reached = {s: -1 for s in fcs}
     started = False
     setup_usec = round(SETUP_AT_S * 1e6)
+    every = max(1, round(sim.rate_hz / truth_rate_hz))  # steps between truth samples
     end_usec = round(duration_s * 1e6)
     while sim.time_usec < end_usec:
         commands: dict[int, ActuatorCommand] = {}
@@ -109,7 +110,8 @@ def fly(scenario: Scenario, avoider: str = "steering", avoidance: bool = True, d
             for sysid, fc in fcs.items():
                 _setup(fc, missions[sysid], fence, costs)
         sim.run_step(commands)
-        log.record(sim.truth())
+        if sim.step_count % every == 0:
+            log.record(sim.truth())
         if started:
             done = True
             for sysid, fc in fcs.items():
