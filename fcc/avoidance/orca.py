@@ -10,8 +10,11 @@ for our own agent is the command. The picture becomes, in RVO2's terms:
 * ourselves: an agent of radius vehicle radius + safety margin, our estimated velocity, the guidance's desired
   velocity as the preferred one, the envelope as its maximum speed.
 
-The simulator is built again when the picture changes (a scan, an ADS-B report, a fence: about 10-20 Hz); each
-cycle moves the agents to where the picture extrapolates them, runs one ``do_step`` and reads our new velocity.
+RVO2 builds a tree over the obstacle polygons (``process_obstacles``), which costs milliseconds for ten circles,
+and cannot remove an obstacle: so the simulator is built again only when the static obstacles change (one comes
+or goes, or a scan cluster's circle moved or grew by more than ``rebuild_tolerance_m``); a new picture with the same
+static obstacles (a scan, an ADS-B report: 10-20 Hz) only clears and re-adds the agents. Each cycle moves the
+agents to where the picture extrapolates them, runs one ``do_step`` and reads our new velocity.
 ORCA assumes the other agents share the avoidance: the other RUAVs do when they fly ORCA too, the movers do not (a
 known limit of ORCA against non-cooperative obstacles, kept as it is). RVO2 computes in float32, x = east,
 y = north (its polygons are counter-clockwise in that right-handed frame).
@@ -39,7 +42,8 @@ class OrcaParams:
     neighbor_dist_m: float = 30.0
     max_neighbors: int = 16
     time_step_s: float = 0.1  # RVO2's step: sets how hard it pushes out of an overlap (1 / step)
-    circle_sides: int = 12  # polygon of a static circle
+    circle_sides: int = 8  # polygon of a static circle (its corners 8 % outside it)
+    rebuild_tolerance_m: float = 0.3  # a static circle moved or grown by more: the polygons are built again
     moving_speed_m_s: float = 0.1  # faster than this: an agent, not a polygon
     vehicle_radius_m: float = RUAV_RADIUS_M
     safety_margin_m: float = SAFETY_MARGIN_M  # OA_MARGIN_M
@@ -65,34 +69,50 @@ class OrcaAvoider:
         self._sim: pyrvo.RVOSimulator | None = None
         self._agents = np.zeros(0, dtype=np.int64)  # picture indices that are agents, in RVO2 agent order 1..
         self._own = 0
+        self._static: tuple[list[tuple[int, int]], np.ndarray, np.ndarray] | None = None  # the polygons' circles
+        self.builds = 0  # simulators built (the expensive part), for the bench and tests
 
     def reset(self) -> None:
         self._picture = None
         self._sim = None
+        self._static = None
+
+    def _same_static(self, ids: list[tuple[int, int]], c: np.ndarray, r: np.ndarray) -> bool:
+        if self._static is None or self._static[0] != ids:
+            return False
+        tol = self.params.rebuild_tolerance_m
+        return not ids or bool(np.all(np.hypot(*(c - self._static[1]).T) <= tol) and
+                               np.all(np.abs(r - self._static[2]) <= tol))  # fmt: skip
 
     def _build(self, obstacles: ObstacleSet, vmax: float) -> None:
         p = self.params
-        sim = pyrvo.RVOSimulator()
-        sim.set_time_step(p.time_step_s)
-        r_own = p.vehicle_radius_m + p.safety_margin_m
-        sim.set_agent_defaults(p.neighbor_dist_m, p.max_neighbors, p.time_horizon_s, p.time_horizon_obst_s, r_own,
-                               vmax)  # fmt: skip
-        self._own = sim.add_agent((0.0, 0.0))
         speed = np.hypot(obstacles.velocities_ne_m_s[:, 0], obstacles.velocities_ne_m_s[:, 1])
         used = np.ones(len(obstacles), dtype=bool)
         if p.sources != ALL_SOURCES:
             used &= (obstacles.source & p.sources) != 0
         agent = used & ((speed > p.moving_speed_m_s) | (obstacles.source == TRAFFIC))
+        polygons = np.flatnonzero(used & ~agent)
+        ids = list(zip(obstacles.source[polygons].tolist(), obstacles.ids[polygons].tolist(), strict=True))
+        c, r = obstacles.centers_ne_m[polygons], obstacles.radii_m[polygons]
+        sim = self._sim
+        if sim is not None and p is self._built_with and self._same_static(ids, c, r):
+            sim.clear_agents()  # the same polygons: only the agents are new
+        else:
+            sim = pyrvo.RVOSimulator()
+            sim.set_time_step(p.time_step_s)
+            sim.set_agent_defaults(p.neighbor_dist_m, p.max_neighbors, p.time_horizon_s, p.time_horizon_obst_s,
+                                   p.vehicle_radius_m + p.safety_margin_m, vmax)  # fmt: skip
+            for (n, e), rk in zip(c.tolist(), r.tolist(), strict=True):
+                sim.add_obstacle(circle_polygon((n, e), rk, p.circle_sides))
+            if ids:
+                sim.process_obstacles()
+            self._static = (ids, c.copy(), r.copy())
+            self.builds += 1
+        self._own = sim.add_agent((0.0, 0.0))
         for k in np.flatnonzero(agent).tolist():
             vn, ve = obstacles.velocities_ne_m_s[k].tolist()
             sim.add_agent((0.0, 0.0), p.neighbor_dist_m, p.max_neighbors, p.time_horizon_s, p.time_horizon_obst_s,
                           float(obstacles.radii_m[k]), max(float(speed[k]), 0.1), (ve, vn))  # fmt: skip
-        polygons = np.flatnonzero(used & ~agent).tolist()
-        for k in polygons:
-            n, e = obstacles.centers_ne_m[k].tolist()
-            sim.add_obstacle(circle_polygon((n, e), float(obstacles.radii_m[k]), p.circle_sides))
-        if polygons:
-            sim.process_obstacles()
         self._agents = np.flatnonzero(agent)
         self._sim, self._picture, self._built_with = sim, obstacles, p
 

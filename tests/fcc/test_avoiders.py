@@ -13,6 +13,7 @@ import pytest
 from fcc.avoidance import (
     ALGORITHMS,
     SAFETY_MARGIN_M,
+    SENSED,
     TRAFFIC,
     ApfParams,
     AvoidanceParams,
@@ -189,3 +190,17 @@ def test_param_set_mid_pass_keeps_the_obstacle_held() -> None:
     fc.apply_params()
     assert fc.commander.avoider is avoider and avoider.holding == held, "not rebuilt in the middle of the pass"
     assert avoider.params.safety_margin_m == 2.0, "but it took the new value"
+
+
+def test_orca_builds_its_polygons_again_only_when_the_static_obstacles_change() -> None:
+    orca = OrcaAvoider()
+
+    def picture(center_n: float, mover_e: float) -> ObstacleSet:
+        return ObstacleSet.build([(center_n, 0.5), (20.0, mover_e)], [2.0, R_VEH], [(0.0, 0.0), (0.0, 1.0)],
+                                 [SENSED, TRAFFIC], 0, [5, 9], 0)  # fmt: skip
+
+    for k in range(5):  # new pictures: the scan cluster jitters, the traffic moves
+        orca.update((0.0, 0.0), (5.0, 0.0), (5.0, 0.0), picture(15.0 + 0.02 * k, -10.0 + k), 0, 5.0, (80.0, 0.0))
+    assert orca.builds == 1
+    out = orca.update((0.0, 0.0), (5.0, 0.0), (5.0, 0.0), picture(16.0, -5.0), 0, 5.0, (80.0, 0.0))
+    assert orca.builds == 2 and not out.active, "rebuilt: the cluster moved by more than the tolerance"
