@@ -8,7 +8,8 @@ at 100): median and p99 in microseconds of
   * active  - static obstacles, one dead ahead in the box (detect, the side check against all the others, the
               avoidance waypoint and the forces);
   * movers  - the same with every obstacle moving (a box per obstacle in its relative frame, extrapolation);
-and, for reference, ``detect`` alone on the active picture.
+and, for reference, ``detect`` alone on the active picture; then the same pictures through every OA_ALGO
+(steering, apf, orca) and the cost of building ORCA's RVO2 simulator from a new picture.
 
 main() runs the SECTIONS in order; a section is a function (args) -> None that prints its own table.
 """
@@ -23,7 +24,16 @@ from collections.abc import Callable
 
 import numpy as np
 
-from fcc.avoidance import KNOWN, TRAFFIC, AvoidanceParams, Avoider, ObstacleSet, detect
+from fcc.avoidance import (
+    KNOWN,
+    TRAFFIC,
+    AvoidanceParams,
+    Avoider,
+    ObstacleSet,
+    OrcaAvoider,
+    PotentialFieldAvoider,
+    detect,
+)
 
 POSITION = (0.0, 0.0)
 VELOCITY = (5.0, 0.0)  # north at 5 m/s
@@ -90,6 +100,33 @@ def cost_section(args: argparse.Namespace) -> None:
     print()
 
 
+def algorithms_section(args: argparse.Namespace) -> None:
+    """Every OA_ALGO's update on the same pictures (one obstacle 15 m ahead among the others, unchanged between
+    cycles), and ORCA's simulator built from a new picture of static circles (what a changed fence or scan costs)."""
+    print("Per-cycle cost of each avoider's update (OA_ALGO), microseconds, median / p99")
+    print(f"{'obstacles':>9} | {'static: steering':>16} {'apf':>13} {'orca':>13} | {'movers: steering':>16} "
+          f"{'apf':>13} {'orca':>13} | {'orca build':>10}")  # fmt: skip
+    goal = (80.0, 0.0)
+    for n in (10, 100):
+        cells = []
+        for moving in (False, True):
+            obs = field(n, args.seed, True, moving)
+            for make in (lambda: Avoider(AvoidanceParams()), PotentialFieldAvoider, OrcaAvoider):
+                avoider = make()
+
+                def cycle(t_usec: int, avoider=avoider, obs: ObstacleSet = obs) -> object:  # noqa: ANN001
+                    return avoider.update(POSITION, VELOCITY, VELOCITY, obs, t_usec, 5.0, goal)
+
+                m, p99 = time_us(cycle, args.cycles // 4)
+                cells.append(f"{m:>7.1f} / {p99:>5.0f}")
+        obs = field(n, args.seed, True, False)
+        build = time_us(lambda t, obs=obs: OrcaAvoider().update(POSITION, VELOCITY, VELOCITY, obs, t, 5.0, goal),
+                        20)[0]  # fmt: skip
+        print(f"{n:>9} | {cells[0]:>16} {cells[1]:>13} {cells[2]:>13} | {cells[3]:>16} {cells[4]:>13} {cells[5]:>13} "
+              f"| {build:>10.0f}")  # fmt: skip
+    print()
+
+
 def scenario_section(args: argparse.Namespace) -> None:
     """Every shipped scenario through ruav-sim (processes over ptys, lockstep): the run's figures, one table."""
     import tempfile
@@ -114,7 +151,7 @@ def scenario_section(args: argparse.Namespace) -> None:
                   f"{v['collisions']:>4} {clearance:>11} {ratio:>9.3f} {v['flight_time_s']:>8.0f} | {run_cols}")
 
 
-SECTIONS: list[Callable[[argparse.Namespace], None]] = [cost_section, scenario_section]
+SECTIONS: list[Callable[[argparse.Namespace], None]] = [cost_section, algorithms_section, scenario_section]
 
 
 def main() -> None:
