@@ -12,7 +12,9 @@
   of every vehicle): the lower, the smoother;
 * ``loops``: full turns of heading beyond the plan's, summed over the vehicles: floor(|net heading change flown -
   net heading change planned| / 360), the plan's being the signed turns from the start heading along its legs;
-* ``cycle_us_p99``: the 99th percentile of the avoider's wall time per call (in-process lane only).
+* ``cycle_us_p99``: the 99th percentile of the avoider's wall time per call (in-process lane only);
+* ``cpu_s``: the CPU seconds the run took in its worker (the whole run in-process; in --hil only the driver's share):
+  unlike ``wall_s`` it does not grow when other processes share the cores.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import numpy as np
 from plant.scenario import Scenario
 
 COLUMNS = ("case", "family", "avoider", "lane", "success", "collisions", "min_clearance_m", "path_ratio",
-           "time_ratio", "smoothness", "loops", "cycle_us_p99", "sim_s", "wall_s", "vehicles", "obstacles",
+           "time_ratio", "smoothness", "loops", "cycle_us_p99", "sim_s", "wall_s", "cpu_s", "vehicles", "obstacles",
            "error", "scenario")  # fmt: skip
 
 

@@ -58,7 +58,7 @@ def duration_for(scenario) -> float:  # noqa: ANN001 - plant.scenario.Scenario
 
 def run_job(job: Job) -> dict:
     """Fly one run; its row (an ``error`` row when the scenario cannot be used or the run failed)."""
-    wall0 = time.monotonic()
+    wall0, cpu0 = time.monotonic(), time.process_time()
     base = {"case": job.case, "family": job.family, "avoider": job.avoider, "lane": "hil" if job.hil else "inprocess",
             "scenario": job.path}  # fmt: skip
     try:
@@ -79,6 +79,7 @@ def run_job(job: Job) -> dict:
         return {**base, "error": f"{type(exc).__name__}: {exc} ({Path(last.filename).name}:{last.lineno})",
                 "wall_s": round(time.monotonic() - wall0, 3)}  # fmt: skip
     out["wall_s"] = round(time.monotonic() - wall0, 3)
+    out["cpu_s"] = round(time.process_time() - cpu0, 3)  # this process's CPU: the in-process lane's whole cost
     out["_track"] = _track(truth)
     return out
 

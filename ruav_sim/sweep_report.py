@@ -63,6 +63,7 @@ def stats(rows: list[dict]) -> dict[str, float]:
         "clear_p5": float(np.percentile(clear, 5)) if clear.size else math.nan,
         "path": mean("path_ratio"), "time": mean("time_ratio"), "loops": mean("loops"),
         "smooth": mean("smoothness"), "cost": mean("cycle_us_p99"), "wall": mean("wall_s"), "sim": mean("sim_s"),
+        "cpu": mean("cpu_s"),
     }  # fmt: skip
 
 
@@ -71,9 +72,9 @@ def _f(x: float, fmt: str = ".2f") -> str:
 
 
 def table(rows: list[dict], avoiders: list[str], families: list[str]) -> list[str]:
-    head = ("| avoider | family | runs | success | collisions | clearance mean (m) | clearance p5 (m) | path/plan | "
-            "time/plan | loops | mean abs yaw rate (deg/s) | avoider p99 (us) | wall s/run | errors |")  # fmt: skip
-    out = [head, "|" + "---|" * 14]
+    head = ("| avoider | family | runs | success | collisions | clearance mean (m) | clearance p5 (m) | path/plan "
+            "| time/plan | loops | mean abs yaw rate (deg/s) | avoider p99 (us) | wall s/run | CPU s/run | errors |")
+    out = [head, "|" + "---|" * 15]
     for a in avoiders:
         for fam in [*families, "all"]:
             sel = [r for r in rows if r["avoider"] == a and (fam == "all" or r["family"] == fam)]
@@ -84,7 +85,8 @@ def table(rows: list[dict], avoiders: list[str], families: list[str]) -> list[st
             out.append(f"| {a} | {name} | {s['runs']} | {_f(100 * s['success'], '.0f')}% "
                        f"| {_f(s['collisions'], '.0f')} | {_f(s['clear_mean'])} | {_f(s['clear_p5'])} "
                        f"| {_f(s['path'])} | {_f(s['time'])} | {_f(s['loops'])} | {_f(s['smooth'], '.1f')} "
-                       f"| {_f(s['cost'], '.0f')} | {_f(s['wall'], '.1f')} | {s['errors']} |")  # fmt: skip
+                       f"| {_f(s['cost'], '.0f')} | {_f(s['wall'], '.1f')} | {_f(s['cpu'], '.1f')} "
+                       f"| {s['errors']} |")  # fmt: skip
     return out
 
 
