@@ -50,6 +50,7 @@ class SimOptions:
     avoider: str = DEFAULT_ALGORITHM  # OA_ALGO by name (fcc.avoidance.ALGORITHMS)
     quiet: bool = False
     wall_timeout_s: float = 900.0
+    answer_timeout_s: float = 0.5  # the plant's lockstep wait for an FCC; a late one is stepped past (ruav-plant)
 
 
 def mission_for(spec: VehicleSpec, frame: LocalFrame) -> list[gi.MissionItem]:
@@ -102,7 +103,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         plant_cmd = [sys.executable, "-m", "plant", "--scenario", str(scenario_path), "--pty-dir", pty_dir,
                      "--model", options.model, "--truth-log", str(out / "truth.npz"),
                      "--summary-json", str(out / "plant_summary.json"), "--pause-at-s", str(SETUP_AT_S),
-                     "--duration-s", str(options.duration_s)]  # fmt: skip
+                     "--duration-s", str(options.duration_s),
+                     "--answer-timeout-s", str(options.answer_timeout_s)]  # fmt: skip
         if not options.lockstep:
             plant_cmd.append("--realtime")
         plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

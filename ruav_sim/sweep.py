@@ -89,7 +89,10 @@ def _fly_hil(job: Job, scenario):  # noqa: ANN001, ANN202
     from ruav_sim.runner import SimOptions, run
 
     with tempfile.TemporaryDirectory(prefix="ruav-sweep-") as tmp:
-        opts = SimOptions(avoider=job.avoider, quiet=True, duration_s=duration_for(scenario))
+        # strict lockstep: on a busy machine an FCC may answer later than the plant's default 0.5 s, and a step
+        # taken without its answer would make the run depend on the load
+        opts = SimOptions(avoider=job.avoider, quiet=True, duration_s=duration_for(scenario), answer_timeout_s=30.0,
+                          wall_timeout_s=3600.0)  # fmt: skip
         summary = run(Path(job.path), Path(tmp), opts)
         truth = load_truth_log(Path(tmp) / "truth.npz")
     return summary, truth, None
