@@ -179,21 +179,36 @@ def _bar(done: int, total: int, failed: int, t0: float) -> None:
 
 
 def execute(client, jobs: list[Job], writer: RowWriter, out: Path, fn=run_job) -> list[dict]:  # noqa: ANN001
-    """Submit every job, write each row as its run ends; a worker lost twice on the same run gives an error row."""
-    from distributed import as_completed
+    """Submit every job, write each row as its run ends.
 
-    futures = {client.submit(fn, job, pure=False, retries=0): job for job in jobs}
+    A worker that dies fails the runs it held (the scheduler is told to give up on the first death: KilledWorker);
+    each such run is submitted once more, and a second death gives its error row. So a run that kills its worker
+    is tried twice and reported, and a run that only shared the worker gets its second chance.
+    """
+    from distributed import as_completed
+    from distributed.scheduler import KilledWorker
+
+    futures = {client.submit(fn, job, pure=False): job for job in jobs}
+    retried: set[Job] = set()
     rows, failed, t0 = [], 0, time.monotonic()
     runs_dir = out / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
     _bar(0, len(jobs), 0, t0)
-    for fut in as_completed(futures):
-        job = futures[fut]
+    pending = as_completed(futures)
+    for fut in pending:
+        job = futures.pop(fut)
         try:
             row = fut.result()
-        except Exception as exc:  # noqa: BLE001 - KilledWorker (the run killed its worker twice) or a lost task
-            row = {"case": job.case, "family": job.family, "avoider": job.avoider, "scenario": job.path,
-                   "lane": "hil" if job.hil else "inprocess", "error": f"{type(exc).__name__}: {exc}"}  # fmt: skip
+        except KilledWorker as exc:
+            if job not in retried:
+                retried.add(job)
+                again = client.submit(fn, job, pure=False)
+                futures[again] = job
+                pending.add(again)
+                continue
+            row = _lost(job, f"KilledWorker: the worker died twice running it ({exc})")
+        except Exception as exc:  # noqa: BLE001 - a lost task (scheduler gone, cancelled): reported, the rest go on
+            row = _lost(job, f"{type(exc).__name__}: {exc}")
         track = row.pop("_track", None)
         if track is not None:
             np.savez_compressed(runs_dir / f"{job.case}__{job.avoider}.npz", **track)
@@ -205,14 +220,20 @@ def execute(client, jobs: list[Job], writer: RowWriter, out: Path, fn=run_job) -
     return rows
 
 
+def _lost(job: Job, error: str) -> dict:
+    return {"case": job.case, "family": job.family, "avoider": job.avoider, "scenario": job.path,
+            "lane": "hil" if job.hil else "inprocess", "error": error}  # fmt: skip
+
+
 def make_client(scheduler: str | None, workers: int | None):  # noqa: ANN201
     import dask
     from distributed import Client, LocalCluster
 
     if scheduler:
         return Client(scheduler), None
-    # A worker that dies mid-run: its task is given to another worker once, then reported (KilledWorker).
-    dask.config.set({"distributed.scheduler.allowed-failures": 1})
+    # A worker that dies fails its runs at once (execute() submits each once more); and a worker is sent one run
+    # at a time (saturation 1 with one thread), so a death takes no queued run with it.
+    dask.config.set({"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0})
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                            dashboard_address=None)  # fmt: skip
     return Client(cluster), cluster
