@@ -5,7 +5,8 @@
 Figures (PNG, in DIR): ``success.png`` (success rate per avoider and family), ``clearance_cdf.png`` (CDF of the
 minimum clearance per avoider), ``ratios.png`` (path/plan and time/plan distributions), ``smoothness.png`` (mean
 |yaw rate| and loops), and ``worst_N.png``: the trajectories of the worst runs (failures first, then the smallest
-clearances), drawn by ``ruav_sim.figures.trajectories`` from the positions each run kept (DIR/runs/).
+clearances; three per avoider, none left out), drawn by ``ruav_sim.figures.trajectories`` from the positions
+each run kept (DIR/runs/).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import numpy as np  # noqa: E402
 from plant.scenario import ScenarioError, load_scenario  # noqa: E402
 from ruav_sim.figures import trajectories  # noqa: E402
 
-WORST = 6  # runs drawn
+WORST = 3  # runs drawn per avoider (not for none: it is the control, its failures are the point)
 
 
 def _num(r: dict, k: str) -> float:
@@ -180,7 +181,8 @@ def write_report(out: Path) -> Path:
         lines += ["## Worst runs", "",
                   "| run | avoider | family | verdict | min clearance (m) | path/plan | loops | figure |",
                   "|---|---|---|---|---|---|---|---|"]  # fmt: skip
-        for i, r in enumerate(worst(rows), start=1):
+        picked = [r for a in avoiders if a != "none" for r in worst([x for x in rows if x["avoider"] == a])]
+        for i, r in enumerate(picked, start=1):
             fig = _worst_figure(r, out, i)
             lines.append(f"| {r['case']} | {r['avoider']} | {r['family']} | {_why(r)} "
                          f"| {_f(_num(r, 'min_clearance_m'))} | {_f(_num(r, 'path_ratio'))} | {r.get('loops', '')} "
