@@ -14,7 +14,7 @@
   net heading change planned| / 360), the plan's being the signed turns from the start heading along its legs;
 * ``cycle_us_p99``: the 99th percentile of the avoider's wall time per call (in-process lane only);
 * ``cpu_s``: the CPU seconds the run took in its worker (the whole run in-process; in --hil only the driver's share):
-  unlike ``wall_s`` it does not grow when other processes share the cores.
+  it grows less than ``wall_s`` when other processes share the cores.
 """
 
 from __future__ import annotations
