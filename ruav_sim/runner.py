@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import gcs
+from fcc.avoidance import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_code
 from gcs import items as gi
 from hil_bridge.geo import LocalFrame
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_argv, flightgear_config
@@ -49,11 +50,13 @@ class SimOptions:
     duration_s: float = 400.0  # simulated seconds at most
     extra_gcs: tuple[str, ...] = ()
     avoidance: bool = True
+    avoider: str = DEFAULT_ALGORITHM  # OA_ALGO by name (fcc.avoidance.ALGORITHMS)
     quiet: bool = False
     wall_timeout_s: float = 900.0
     flightgear: FlightGearConfig | None = None  # passed on to the plant (docs/flightgear.md)
     wind: str | None = None  # --wind SPEED@FROM_DEG over the scenario's [world] wind (issue 14)
     turbulence: str | None = None  # --turbulence LEVEL
+    answer_timeout_s: float = 0.5  # the plant's lockstep wait for an FCC; a late one is stepped past (ruav-plant)
 
 
 def mission_for(spec: VehicleSpec, frame: LocalFrame) -> list[gi.MissionItem]:
@@ -110,7 +113,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         plant_cmd = [sys.executable, "-m", "plant", "--scenario", str(scenario_path), "--pty-dir", pty_dir,
                      "--model", options.model, "--truth-log", str(out / "truth.npz"),
                      "--summary-json", str(out / "plant_summary.json"), "--pause-at-s", str(SETUP_AT_S),
-                     "--duration-s", str(options.duration_s)]  # fmt: skip
+                     "--duration-s", str(options.duration_s),
+                     "--answer-timeout-s", str(options.answer_timeout_s)]  # fmt: skip
         if not options.lockstep:
             plant_cmd.append("--realtime")
         plant_cmd += flightgear_argv(options.flightgear)
@@ -126,7 +130,7 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
             if plant.poll() is not None:
                 raise SetupError(f"ruav-plant exited: {' '.join(plant_err.lines)[-300:]}")
             params = out / "fcc_params.parm"
-            params.write_text(f"OA_ENABLE {1 if options.avoidance else 0}\n")
+            params.write_text(f"OA_ENABLE {1 if options.avoidance else 0}\nOA_ALGO {algorithm_code(options.avoider)}\n")
             for s in sysids:
                 port = free_udp_port()
                 cmd = [sys.executable, "-m", "fcc", "--hil", f"{pty_dir}/veh{s}", "--sysid", str(s),
@@ -266,7 +270,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, help="output directory (default out/SCENARIO)")
     p.add_argument("--gcs", action="append", default=[], metavar="URL",
                    help="also send each FCC's telemetry here, e.g. udpout:127.0.0.1:14550 for QGroundControl")
-    p.add_argument("--no-avoidance", action="store_true", help="fly with the steering behaviours off")
+    p.add_argument("--no-avoidance", action="store_true", help="fly with obstacle avoidance off")
+    p.add_argument("--avoider", choices=list(ALGORITHMS), default=DEFAULT_ALGORITHM,
+                   help=f"the FCCs' avoidance algorithm, OA_ALGO (default {DEFAULT_ALGORITHM})")
     add_flightgear_arguments(p)
     p.add_argument("--wind", metavar="SPEED@FROM_DEG", help="steady wind over the scenario's (e.g. 5@270)")
     p.add_argument("--turbulence", metavar="LEVEL", help="Dryden turbulence: none, light, moderate or severe")
@@ -276,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = args.out or Path("out") / args.scenario.stem
     opts = SimOptions(model=args.model, lockstep=args.lockstep, duration_s=args.duration_s,
-                      extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance,
+                      extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance, avoider=args.avoider,
                       flightgear=flightgear_config(args), wind=args.wind,
                       turbulence=args.turbulence)  # fmt: skip
     print(f"ruav-sim: {args.scenario} -> {out}/", flush=True)
