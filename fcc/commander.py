@@ -115,6 +115,25 @@ class Commander:
         if self.mode == FlightMode.MISSION:
             self._enter(FlightMode.HOLD, "mission replaced: holding")
 
+    def restart(self) -> None:
+        """The plant restarted the simulation (HIL_SENSOR's reset bit): the vehicle is back at its start and time
+        begins again, so forget everything placed or timed in the old run; the plans and parameters stay."""
+        if self.armed:
+            self._disarm("Simulation restarted: disarmed")
+        self.mode = FlightMode.STANDBY
+        self.frame = None  # the estimator's new origin is adopted with its first fix
+        self.home_ned_m = None
+        self.sequencer = MissionSequencer(self.mission)
+        self.nav = None
+        self.gps_ok = self.imu_failed = False
+        self._hold_point = self._leg_start = self._target_down = self._land_point = None
+        self._loiter_until_usec = self._idle_since_usec = self._touchdown_since_usec = None
+        self._takeoff_then_mission = False
+        self._rtl_phase = ""
+        self._dt_s = 0.0
+        if self.avoider is not None:
+            self.avoider.reset()
+
     def prearm_failure(self) -> str | None:
         """Why arming is refused now, or None."""
         if self.nav is None:

@@ -112,7 +112,7 @@ class FlightComputer:
         """One control cycle; the answer carries the sample's time (lockstep matches on it)."""
         self.counters.cycles += 1
         if sample.reset:
-            self._last_cycle_usec = None  # time starts again
+            self._restart()
         if not self.clock.update(sample.time_usec, reset=sample.reset):
             self.counters.sensor_rejected += 1
             return self._answer(sample.time_usec, self.last_output)
@@ -137,6 +137,23 @@ class FlightComputer:
             out = self.controller.update(nav, setpoint, dt)
         self.last_output = out
         return self._answer(sample.time_usec, out)
+
+    def _restart(self) -> None:
+        """A simulation reset: nothing timed or placed before it may leak into the new run (a lockstep run must
+        depend on the seed alone, not on how long this FCC ran before the plant restarted). The estimator resets
+        itself on the same sample; the commander and the obstacle picture start again here, the GCS's plans stay.
+        """
+        self._last_cycle_usec = None  # time starts again
+        self.nav = None
+        self.last_gps = None
+        self.last_output = IDLE
+        self._was_armed = False
+        self.controller.reset()
+        self.commander.restart()
+        self.known = ObstacleSet.empty()  # placed again in the new origin with the first fix (on_gps)
+        self.tracker = ScanTracker()
+        self.traffic = TrafficTable(radius_m=self.params.get("OA_ADSB_RAD_M"))
+        self.commander.picture = ObstacleSet.empty()
 
     def _answer(self, time_usec: int, out: Actuators) -> ActuatorCommand:
         return ActuatorCommand(
