@@ -61,6 +61,7 @@ class FlightComputer:
         self.traffic = TrafficTable(radius_m=self.params.get("OA_ADSB_RAD_M"))
         self.commander.avoider = Avoider(avoidance_params(self.params))
         self.commander.picture = ObstacleSet.empty()
+        self._picture_stale = False  # scans or traffic came since the picture was built
 
     def apply_params(self) -> None:
         """Take new parameter values (after PARAM_SET or a file load) into the flight logic."""
@@ -89,16 +90,17 @@ class FlightComputer:
         if nav is None or not nav.position_valid:
             return
         self.tracker.update(scan, (nav.position_ned_m[0], nav.position_ned_m[1]), nav.yaw_rad, nav.time_usec)
-        self._rebuild_picture()
+        self._picture_stale = True
 
     def on_traffic(self, report: TrafficReport) -> None:
         """ADSB_VEHICLE: another RUAV or a transponder-equipped mover."""
         if self.estimator.frame is None or self.nav is None:
             return
         self.traffic.update(report, self.estimator.frame, self.nav.time_usec)
-        self._rebuild_picture()
+        self._picture_stale = True  # rebuilt once before the next cycle, not once per report of a burst
 
     def _rebuild_picture(self) -> None:
+        self._picture_stale = False
         now = self.time_usec
         sources = int(self.params.get("OA_SOURCES"))
         empty = ObstacleSet.empty()
@@ -111,6 +113,8 @@ class FlightComputer:
     def on_sensor(self, sample: SensorSample) -> ActuatorCommand:
         """One control cycle; the answer carries the sample's time (lockstep matches on it)."""
         self.counters.cycles += 1
+        if self._picture_stale:  # at the clock of the reports' arrival, as if rebuilt on each
+            self._rebuild_picture()
         if sample.reset:
             self._restart()
         if not self.clock.update(sample.time_usec, reset=sample.reset):
@@ -154,6 +158,7 @@ class FlightComputer:
         self.tracker = ScanTracker()
         self.traffic = TrafficTable(radius_m=self.params.get("OA_ADSB_RAD_M"))
         self.commander.picture = ObstacleSet.empty()
+        self._picture_stale = False
 
     def _answer(self, time_usec: int, out: Actuators) -> ActuatorCommand:
         return ActuatorCommand(

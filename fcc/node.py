@@ -40,6 +40,11 @@ class FccNode:
         self._last_hil_s = time.monotonic()
         self._next_heartbeat_s = 0.0
         self.hil_silences = 0
+        self.sensor_late = 0  # HIL_SENSOR samples handled when a newer one was already waiting (the FCC fell behind)
+        self.sensor_skipped = 0  # samples missing by their time stamps (more than one step between two samples)
+        self._last_sensor_usec: int | None = None
+        self._step_usec: int | None = None  # the smallest time step seen: the plant's period
+        self._cpu_at_arm_s: float | None = None  # CPU time when first armed: the summary's cost of the flight
         self.cycle_times_s: deque[float] = deque(maxlen=100_000)  # control-cycle compute times, for the summary
 
     def request_stop(self, *_: object) -> None:
@@ -59,15 +64,23 @@ class FccNode:
 
     def _hil_messages(self, now: float) -> None:
         fc = self.fc
-        for m in self.hil.poll():
+        messages = self.hil.poll()
+        pending = sum(m.get_type() == "HIL_SENSOR" for m in messages)
+        for m in messages:
             kind = m.get_type()
             if kind == "HIL_SENSOR":
                 if now - self._last_hil_s > HIL_SILENT_S and fc.nav is not None:
                     fc.commander.hil_resumed()
                 self._last_hil_s = now
+                pending -= 1
+                self.sensor_late += pending > 0
+                sample = SensorSample.from_message(m)
+                self._count_skipped(sample)
                 t0 = time.perf_counter()
-                answer = fc.on_sensor(SensorSample.from_message(m))
+                answer = fc.on_sensor(sample)
                 self.cycle_times_s.append(time.perf_counter() - t0)
+                if self._cpu_at_arm_s is None and fc.commander.armed:
+                    self._cpu_at_arm_s = time.process_time()
                 self.hil.send_value(answer)
             elif kind == "HIL_GPS":
                 fc.on_gps(GpsFix.from_message(m))
@@ -75,6 +88,16 @@ class FccNode:
                 fc.on_obstacle_scan(ObstacleScan.from_message(m))
             elif kind == "ADSB_VEHICLE":
                 fc.on_traffic(TrafficReport.from_message(m))
+
+    def _count_skipped(self, sample: SensorSample) -> None:
+        last, self._last_sensor_usec = self._last_sensor_usec, sample.time_usec
+        if sample.reset or last is None or sample.time_usec <= last:
+            return
+        step = sample.time_usec - last
+        if self._step_usec is None or step < self._step_usec:
+            self._step_usec = step
+        elif step > 1.5 * self._step_usec:
+            self.sensor_skipped += round(step / self._step_usec) - 1
 
     def _housekeeping(self, now: float) -> None:
         hil_ok = now - self._last_hil_s <= HIL_SILENT_S
@@ -91,6 +114,8 @@ class FccNode:
     def summary(self) -> str:
         fc, st = self.fc, self.hil.stats
         est = fc.estimator.counters
+        cpu = time.process_time()
+        flight = 0.0 if self._cpu_at_arm_s is None else cpu - self._cpu_at_arm_s
         times = sorted(self.cycle_times_s)
         cycle = ""
         if times:
@@ -100,7 +125,8 @@ class FccNode:
             f"ruav-fcc: {fc.counters.cycles} cycles, sim {fc.time_usec * 1e-6:.2f} s, {cycle}mode {fc.mode.name}, "
             f"armed {fc.commander.armed}; hil rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} "
             f"gaps {st.seq_gaps}; rejected imu {est.imu_rejected} gps {est.gps_rejected} time {est.time_rejected}; "
-            f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}"
+            f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}; sensor samples late "
+            f"{self.sensor_late} skipped {self.sensor_skipped}; cpu {cpu:.2f} s, since armed {flight:.2f} s"
         )
 
 

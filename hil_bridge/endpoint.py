@@ -7,6 +7,7 @@ between frames and messages outside the dialect are counted in ``stats`` and nev
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -71,6 +72,23 @@ class MavEndpoint:
 
     def send_value(self, value: HilValue) -> bool:
         return self.send(value.to_message())
+
+    def send_values(self, values: Sequence[HilValue]) -> bool:
+        """Pack every value as its own frame and hand them to the line in one write (one system call a step).
+
+        False when the line was backed up and the frames were dropped (all of them: never a part of the batch).
+        """
+        frames = []
+        for value in values:
+            frames.append(value.to_message().pack(self.mav))
+            self.mav.seq = (self.mav.seq + 1) % 256
+        data = b"".join(frames)
+        if not self.line.write(data):
+            self.stats.tx_dropped += len(frames)
+            return False
+        self.stats.frames_tx += len(frames)
+        self.stats.bytes_tx += len(data)
+        return True
 
     def poll(self, timeout_s: float = 0.0) -> list[mavlink.MAVLink_message]:
         """Every valid message the line holds, waiting up to ``timeout_s`` for the first byte.

@@ -40,6 +40,7 @@ class VehicleLinkState:
     consecutive_late: int = 0
     late_steps: int = 0
     stale_answers: int = 0  # answers for an earlier step, arriving after the wait for it ended
+    late_answers: int = 0  # answers that came after the step following theirs was due (too late to be used)
     closed: bool = False
     last_answer: ActuatorCommand | None = None
 
@@ -49,6 +50,7 @@ class LockstepServer:
     endpoints: Mapping[int, MavEndpoint]
     answer_timeout_s: float = 0.5
     max_consecutive_late: int = 10
+    step_usec: int = 0  # the step period: an answer older than one period before the step being sent is late
     vehicles: dict[int, VehicleLinkState] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -71,8 +73,7 @@ class LockstepServer:
             if state.closed:
                 continue
             try:
-                for value in values:
-                    self.endpoints[vid].send_value(value)
+                self.endpoints[vid].send_values(values)
             except LinkClosed:
                 state.closed = True
                 closed.append(vid)
@@ -81,18 +82,13 @@ class LockstepServer:
         messages: dict[int, list[mavlink.MAVLink_message]] = {vid: [] for vid in self.endpoints}
         awaited = {v for v in self.connected if v in outgoing} if wait else set()
         deadline = time.monotonic() + self.answer_timeout_s
-        self._collect(time_usec, answers, messages, closed, list(self.endpoints))
+        self._collect(time_usec, answers, messages, closed, self._readable(list(self.endpoints), 0.0))
         while awaited - answers.keys() - set(closed):
             remaining = deadline - time.monotonic()
             if remaining <= 0.0:
                 break
-            pending = [v for v in awaited if v not in answers and v not in closed]
-            fds = {self.endpoints[v].fileno(): v for v in pending}
-            try:
-                ready, _, _ = select.select(list(fds), [], [], remaining)
-            except (OSError, ValueError):
-                ready = list(fds)  # a closed fd: let the read report it
-            self._collect(time_usec, answers, messages, closed, [fds[fd] for fd in ready])
+            pending = [v for v in sorted(awaited) if v not in answers and v not in closed]
+            self._collect(time_usec, answers, messages, closed, self._readable(pending, remaining))
 
         late = tuple(sorted(v for v in awaited if v not in answers and v not in closed))
         for vid in late:
@@ -104,6 +100,15 @@ class LockstepServer:
         for vid in answers:
             self.vehicles[vid].consecutive_late = 0
         return StepReport(time_usec, answers, late, messages, tuple(closed))
+
+    def _readable(self, vids: Sequence[int], timeout_s: float) -> list[int]:
+        """The vehicles whose lines hold bytes (or a hang-up), waiting up to ``timeout_s`` for the first."""
+        fds = {self.endpoints[v].fileno(): v for v in vids if not self.vehicles[v].closed}
+        try:
+            ready, _, _ = select.select(list(fds), [], [], timeout_s)
+        except (OSError, ValueError):
+            ready = list(fds)  # a closed fd: let the read report it
+        return [fds[fd] for fd in ready]
 
     def _collect(
         self,
@@ -134,6 +139,8 @@ class LockstepServer:
                     state.connected = True
                 else:
                     state.stale_answers += 1
+                    if cmd.time_usec < time_usec - self.step_usec:
+                        state.late_answers += 1
                     if not state.connected and cmd.time_usec < time_usec:
                         state.connected = True  # it is alive and answering: wait for it from the next step on
 

@@ -59,11 +59,16 @@ class PlantNode:
             line = VirtualSerialLine(baud=options.baud, paced=options.paced, link_path=self.link_path(v.sysid))
             self.lines[v.sysid] = line
             endpoints[v.sysid] = MavEndpoint(line.open_owner_end(), v.sysid, PLANT_COMPONENT_ID)
-        self.server = LockstepServer(endpoints, answer_timeout_s=options.answer_timeout_s)
+        self.server = LockstepServer(endpoints, answer_timeout_s=options.answer_timeout_s, step_usec=sim.step_usec)
         self.stop_requested = False
         self.resume_requested = False
         self._restarted = False
-        self.missed_cycles: dict[int, int] = {}
+        self.missed_cycles: dict[int, int] = {}  # real time: the answer to the previous step was not there
+        self.missed_deadlines: dict[int, int] = {}  # real time: steps that started late or lacked that answer
+        self.late_start_steps = 0  # real time: steps that started more than one period after they were due
+        self.flight_started_wall_s: float | None = None  # when the run proper began (after a set-up pause)
+        self.flight_started_sim_s = 0.0
+        self.flight_started_cpu_s = 0.0
         self._last_late_log: dict[int, float] = {}
         self.log = TruthLog(options.truth_log, options.truth_log_rate_hz) if options.truth_log else None
 
@@ -84,16 +89,20 @@ class PlantNode:
                 pause_usec = None
                 self._pause()
                 t0 = time.monotonic() - sim.step_count * wall_step
+                self.flight_started_wall_s, self.flight_started_sim_s = time.monotonic(), sim.time_s
+                self.flight_started_cpu_s = time.process_time()
             lockstep = opt.lockstep and bool(server.connected)
+            started_late = False
             if not lockstep:  # real time or freewheeling: step k is due at t0 + k dt
                 delay = t0 + sim.step_count * wall_step - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
+                started_late = delay < -wall_step
             else:
                 t0 = time.monotonic() - sim.step_count * wall_step  # so freewheeling later resumes from now
             report = server.step(sim.time_usec, sim.outputs(), wait=lockstep)
             if not opt.lockstep:
-                self._count_missed(sim.time_usec - sim.step_usec)
+                self._count_missed(sim.time_usec - sim.step_usec, started_late)
             elif not self._restarted and len(server.connected) == len(server.endpoints):
                 sim = self._restart()  # every FCC answers: the run proper starts at t = 0, deterministically
                 continue
@@ -139,13 +148,19 @@ class PlantNode:
             time.sleep(0.01)
         print(f"ruav-plant: resumed at t={self.sim.time_s:.3f} s", flush=True)
 
-    def _count_missed(self, previous_step_usec: int) -> None:
-        """Real time: a connected FCC whose answer to the previous step was not there by this step missed a cycle."""
+    def _count_missed(self, previous_step_usec: int, started_late: bool) -> None:
+        """Real time: a connected FCC whose answer to the previous step was not there by this step missed a cycle;
+        it missed this step's deadline then, or when the step itself started more than one period late."""
+        if started_late and self._restarted:
+            self.late_start_steps += 1
         for vid, state in self.server.vehicles.items():
             if state.connected and not state.closed and previous_step_usec > 0:
                 last = state.last_answer
-                if last is None or last.time_usec < previous_step_usec:
+                missed = last is None or last.time_usec < previous_step_usec
+                if missed:
                     self.missed_cycles[vid] = self.missed_cycles.get(vid, 0) + 1
+                if missed or started_late:
+                    self.missed_deadlines[vid] = self.missed_deadlines.get(vid, 0) + 1
 
     def _log_late(self, vid: int) -> None:
         now = time.monotonic()
@@ -169,8 +184,12 @@ class PlantNode:
             parts.append(
                 f"veh{vid} rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} gaps {st.seq_gaps} "
                 f"junk {st.junk_bytes}B late {vs.late_steps} fixed {v.fixed_inputs} "
-                + (f"stale {vs.stale_answers}" if self.options.lockstep else f"missed {self.missed_cycles.get(vid, 0)}")
+                + (f"stale {vs.stale_answers}" if self.options.lockstep else
+                   f"missed {self.missed_cycles.get(vid, 0)} deadlines {self.missed_deadlines.get(vid, 0)} "
+                   f"late answers {vs.late_answers}")
             )
+        if not self.options.lockstep:
+            parts.append(f"late-started steps {self.late_start_steps}")
         return "; ".join(parts)
 
     def summary_dict(self, wall_s: float) -> dict[str, object]:
@@ -190,6 +209,8 @@ class PlantNode:
                 "flight_time_s": round(v.airborne_s, 3),
                 "link": self.server.endpoints[v.sysid].stats.as_dict(),
                 "late_steps": self.server.vehicles[v.sysid].late_steps,
+                "late_answers": self.server.vehicles[v.sysid].late_answers,
+                "missed_deadlines": self.missed_deadlines.get(v.sysid, 0),
                 "fixed_inputs": v.fixed_inputs,
             })
         return {
@@ -200,7 +221,21 @@ class PlantNode:
             "sim_time_s": round(sim.time_s, 3),
             "wall_time_s": round(wall_s, 3),
             "real_time_factor": round(sim.time_s / wall_s, 3) if wall_s > 0 else None,
+            "late_steps": sum(v["late_steps"] for v in vehicles),  # type: ignore[misc]
+            "late_start_steps": self.late_start_steps,
+            "missed_deadlines": sum(self.missed_deadlines.values()),
+            "flight_real_time_factor": self._flight_rtf(),
+            "cpu_s": round(time.process_time(), 3),
+            "flight_cpu_s": round(time.process_time() - self.flight_started_cpu_s, 3),  # from the end of set-up
+            "flight_sim_s": round(sim.time_s - self.flight_started_sim_s, 3),
         }
+
+    def _flight_rtf(self) -> float | None:
+        """Simulated over wall time from the end of the set-up pause (without one, from the start) to now."""
+        if self.flight_started_wall_s is None:
+            return None
+        wall = time.monotonic() - self.flight_started_wall_s
+        return round((self.sim.time_s - self.flight_started_sim_s) / wall, 3) if wall > 0 else None
 
     def close(self) -> None:
         if self.log is not None:

@@ -48,6 +48,7 @@ class SimOptions:
     avoidance: bool = True
     quiet: bool = False
     wall_timeout_s: float = 900.0
+    figures: bool = True
 
 
 def mission_for(spec: VehicleSpec, frame: LocalFrame) -> list[gi.MissionItem]:
@@ -160,7 +161,7 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
     plant_summary = json.loads((out / "plant_summary.json").read_text())
     summary = _summary(plant_summary, complete, wall_s)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    summary["figures"] = [str(p) for p in draw(out / "truth.npz", scenario, out)]
+    summary["figures"] = [str(p) for p in draw(out / "truth.npz", scenario, out)] if options.figures else []
     return summary
 
 
@@ -215,6 +216,9 @@ def _summary(plant: dict, complete: dict[int, bool], wall_s: float) -> dict:
             "path_length_m": v["path_length_m"],
             "planned_length_m": v["planned_length_m"],
             "flight_time_s": v["flight_time_s"],
+            "late_steps": v.get("late_steps", 0),
+            "late_answers": v.get("late_answers", 0),
+            "missed_deadlines": v.get("missed_deadlines", 0),
         })
     sim_s = plant["sim_time_s"]
     return {
@@ -224,7 +228,10 @@ def _summary(plant: dict, complete: dict[int, bool], wall_s: float) -> dict:
         "min_separation_m": plant["min_separation_m"],
         "sim_time_s": sim_s,
         "wall_time_s": round(wall_s, 3),
-        "real_time_factor": round(sim_s / wall_s, 3) if wall_s > 0 else None,
+        "real_time_factor": round(sim_s / wall_s, 3) if wall_s > 0 else None,  # the whole run, set-up included
+        "flight_real_time_factor": plant.get("flight_real_time_factor"),  # from the end of set-up to the end
+        "late_steps": plant.get("late_steps", 0),
+        "missed_deadlines": plant.get("missed_deadlines", 0),
     }
 
 
@@ -276,8 +283,15 @@ def main(argv: list[str] | None = None) -> int:
     sep = summary["min_separation_m"]
     print(f"  run: collisions {summary['collisions']}, min separation {'-' if sep is None else f'{sep:.2f} m'}, "
           f"sim {summary['sim_time_s']:.0f} s in {summary['wall_time_s']:.0f} s wall "
-          f"(RTF {summary['real_time_factor']})")  # fmt: skip
+          f"(RTF {summary['real_time_factor']}, flight RTF {summary['flight_real_time_factor']}); late steps "
+          f"{summary['late_steps']}, missed deadlines {summary['missed_deadlines']}")  # fmt: skip
     print(f"  summary: {out / 'summary.json'}; figures: {', '.join(summary['figures'])}")
+    if not args.lockstep and summary["missed_deadlines"]:
+        print(f"ruav-sim: warning: the real-time run could not keep up: {summary['missed_deadlines']} missed "
+              "deadlines (per vehicle in summary.json)", file=sys.stderr)
+    if summary["late_steps"]:
+        print(f"ruav-sim: warning: {summary['late_steps']} steps went on without an FCC's answer (holding its last "
+              "actuators)", file=sys.stderr)
     problems = verdict(summary)
     for problem in problems:
         print(f"ruav-sim: {problem}", file=sys.stderr)

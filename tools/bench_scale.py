@@ -1,0 +1,128 @@
+"""How the bench scales with the number of RUAVs (docs/scale.md).
+
+N RUAVs on a circle swap to their antipodes through the shared centre, avoidance on, flown by ruav-sim's own
+processes (one plant, one FCC per vehicle, MAVLink 2 over ptys). First in lockstep for each N, one table: the
+whole-run and flight real-time factors, the CPU microseconds per vehicle-step on the plant side and on the FCC side
+(process CPU time over the steps flown), and the raw pty round-trip bound measured in the same run (a bare
+HIL_SENSOR/HIL_ACTUATOR_CONTROLS echo between two processes, as tools/bench_link.py does). Then N = 8 and 16 with
+--realtime for 60 s of flight: missed deadlines, late FCC answers and missions complete.
+
+    python tools/bench_scale.py                       # everything (about half an hour on two cores)
+    python tools/bench_scale.py --n 1,2 --no-realtime # a quick look
+    python tools/bench_scale.py --write-scenario scenarios/sixteen_swap.toml --n 16 --no-lockstep --no-realtime
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from ruav_sim.runner import SimOptions, run
+
+RATE_HZ = 250.0
+
+
+def circle_swap_toml(n: int, radius_m: float | None = None, speed_m_s: float = 4.0, seed: int = 16) -> str:
+    """N RUAVs evenly on a circle, each flying through the centre to the opposite side (the issue's circle swap)."""
+    r = radius_m if radius_m is not None else {1: 20.0, 2: 20.0, 4: 30.0, 8: 40.0}.get(n, 60.0)
+    lines = [
+        f"# {n} RUAVs on a circle of {r:g} m radius swap to their antipodes through the shared centre, all at 10 m:",
+        "# every one reaches the centre at about the same time (tools/bench_scale.py writes this file).",
+        f'description = "{n} RUAVs swapping to their antipodes across a {2 * r:g} m circle, through its centre"',
+        "",
+        "[home]\nlat_deg = 47.397742\nlon_deg = 8.545594\nalt_m = 488.0",
+        "",
+        f"[world]\nseed = {seed}",
+    ]
+    for i in range(n):
+        a = 2.0 * math.pi * i / n
+        n0, e0 = -r * math.cos(a), -r * math.sin(a)
+        heading = math.degrees(a) % 360.0
+        lines += ["", "[[vehicle]]", f"sysid = {i + 1}", f"start_ne_m = [{n0:.3f}, {e0:.3f}]",
+                  f"start_heading_deg = {heading:.1f}", f"speed_m_s = {speed_m_s}",
+                  f"waypoints_ne_alt_m = [[{-n0:.3f}, {-e0:.3f}, 10.0]]"]  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def pty_bound_hz(steps: int = 3000) -> float:
+    """Round trips per second of a bare lockstep echo between two processes over one pty (hil_bridge.demo)."""
+    out = subprocess.run([sys.executable, "-m", "hil_bridge.demo", "--steps", str(steps), "--json"],
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    return float(json.loads(out.stdout.strip().splitlines()[-1])["round_trips_per_s"])
+
+
+def fcc_cpu_s(out: Path) -> float:
+    """The FCCs' CPU seconds since they armed (at the end of set-up), from the summary line each prints on exit."""
+    total = 0.0
+    for log in out.glob("fcc*.log"):
+        m = re.search(r"since armed ([0-9.]+) s", log.read_text())
+        if m:
+            total += float(m.group(1))
+    return total
+
+
+def fly(n: int, lockstep: bool, duration_s: float, workdir: Path) -> dict:
+    scenario = workdir / f"swap{n}.toml"
+    scenario.write_text(circle_swap_toml(n))
+    out = workdir / f"out{n}{'' if lockstep else 'rt'}"
+    summary = run(scenario, out, SimOptions(lockstep=lockstep, duration_s=duration_s, quiet=True, figures=False))
+    plant = json.loads((out / "plant_summary.json").read_text())
+    steps = plant["flight_sim_s"] * RATE_HZ * n  # the flight: from the end of set-up, when the FCCs have armed
+    summary["plant_cpu_us_per_vehicle_step"] = 1e6 * plant["flight_cpu_s"] / max(steps, 1.0)
+    summary["fcc_cpu_us_per_vehicle_step"] = 1e6 * fcc_cpu_s(out) / max(steps, 1.0)
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--n", default="1,2,4,8,16", help="numbers of RUAVs for the lockstep table (default 1,2,4,8,16)")
+    p.add_argument("--realtime-n", default="8,16", help="numbers of RUAVs for the --realtime runs (default 8,16)")
+    p.add_argument("--no-lockstep", action="store_true", help="skip the lockstep table")
+    p.add_argument("--no-realtime", action="store_true", help="skip the --realtime runs")
+    p.add_argument("--duration-s", type=float, default=400.0, help="lockstep runs: simulated seconds at most")
+    p.add_argument("--realtime-flight-s", type=float, default=60.0, help="--realtime runs: seconds of flight")
+    p.add_argument("--write-scenario", type=Path, help="write the circle swap of the first --n here and go on")
+    args = p.parse_args(argv)
+    ns = [int(x) for x in args.n.split(",") if x]
+    if args.write_scenario is not None:
+        args.write_scenario.write_text(circle_swap_toml(ns[0]))
+        print(f"wrote {args.write_scenario}")
+    with tempfile.TemporaryDirectory(prefix="bench-scale-") as tmp:
+        work = Path(tmp)
+        if not args.no_lockstep:
+            print("lockstep, circle swap, avoidance on (machine: "
+                  f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f})")  # fmt: skip
+            print(f"{'N':>3} {'sim s':>6} {'RTF':>6} {'flight RTF':>10} {'plant us/veh-step':>17} "
+                  f"{'FCC us/veh-step':>15} {'pty bound RTF':>13} {'complete':>8} {'collisions':>10}")  # fmt: skip
+            for n in ns:
+                s = fly(n, True, args.duration_s, work)
+                bound = pty_bound_hz() / RATE_HZ
+                done = sum(v["mission_complete"] for v in s["vehicles"])
+                print(f"{n:>3} {s['sim_time_s']:>6.0f} {s['real_time_factor']:>6.2f} "
+                      f"{s['flight_real_time_factor']:>10.2f} {s['plant_cpu_us_per_vehicle_step']:>17.0f} "
+                      f"{s['fcc_cpu_us_per_vehicle_step']:>15.0f} {bound:>13.1f} {done:>5}/{n:<2} "
+                      f"{s['collisions']:>10}", flush=True)  # fmt: skip
+        if not args.no_realtime:
+            print(f"--realtime, {args.realtime_flight_s:g} s of flight")
+            print(f"{'N':>3} {'missed deadlines':>16} {'late steps':>10} {'late answers':>12} {'complete':>8} "
+                  f"{'collisions':>10}")  # fmt: skip
+            for n in [int(x) for x in args.realtime_n.split(",") if x]:
+                s = fly(n, False, args.realtime_flight_s + 6.0, work)
+                done = sum(v["mission_complete"] for v in s["vehicles"])
+                late_answers = sum(v.get("late_answers", 0) for v in s["vehicles"])
+                print(f"{n:>3} {s['missed_deadlines']:>16} {s['late_steps']:>10} {late_answers:>12} "
+                      f"{done:>5}/{n:<2} {s['collisions']:>10}", flush=True)  # fmt: skip
+                per_vehicle = {v["sysid"]: v["missed_deadlines"] for v in s["vehicles"]}
+                print(f"    missed deadlines per vehicle: {per_vehicle}; flight RTF {s['flight_real_time_factor']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
