@@ -29,6 +29,7 @@ from hil_bridge.serial_line import DeviceError, LinkClosed, open_serial_device
 
 DEFAULT_GCS = "udpout:127.0.0.1:14550"  # where QGroundControl listens
 HIL_SILENT_S = 1.0  # no HIL_SENSOR for this long (wall clock): the HIL link is reported unhealthy
+HOUSEKEEPING_EVERY_S = 0.005  # telemetry, events, protocol timeouts, heartbeats: checked this often (wall clock)
 
 
 class FccNode:
@@ -39,11 +40,9 @@ class FccNode:
         self.stop_requested = False
         self._last_hil_s = time.monotonic()
         self._next_heartbeat_s = 0.0
+        self._next_housekeeping_s = 0.0
         self.hil_silences = 0
         self.sensor_late = 0  # HIL_SENSOR samples handled when a newer one was already waiting (the FCC fell behind)
-        self.sensor_skipped = 0  # samples missing by their time stamps (more than one step between two samples)
-        self._last_sensor_usec: int | None = None
-        self._step_usec: int | None = None  # the smallest time step seen: the plant's period
         self._cpu_at_arm_s: float | None = None  # CPU time when first armed: the summary's cost of the flight
         self.cycle_times_s: deque[float] = deque(maxlen=100_000)  # control-cycle compute times, for the summary
 
@@ -60,7 +59,9 @@ class FccNode:
                 self._hil_messages(now)
             if len(ready) > (self.hil.fileno() in ready):
                 self.gcs.poll(now)
-            self._housekeeping(now)
+            if now >= self._next_housekeeping_s:  # not on every sample: at thousands a second it would cost
+                self._next_housekeeping_s = now + HOUSEKEEPING_EVERY_S
+                self._housekeeping(now)
 
     def _hil_messages(self, now: float) -> None:
         fc = self.fc
@@ -74,10 +75,8 @@ class FccNode:
                 self._last_hil_s = now
                 pending -= 1
                 self.sensor_late += pending > 0
-                sample = SensorSample.from_message(m)
-                self._count_skipped(sample)
                 t0 = time.perf_counter()
-                answer = fc.on_sensor(sample)
+                answer = fc.on_sensor(SensorSample.from_message(m))
                 self.cycle_times_s.append(time.perf_counter() - t0)
                 if self._cpu_at_arm_s is None and fc.commander.armed:
                     self._cpu_at_arm_s = time.process_time()
@@ -88,16 +87,6 @@ class FccNode:
                 fc.on_obstacle_scan(ObstacleScan.from_message(m))
             elif kind == "ADSB_VEHICLE":
                 fc.on_traffic(TrafficReport.from_message(m))
-
-    def _count_skipped(self, sample: SensorSample) -> None:
-        last, self._last_sensor_usec = self._last_sensor_usec, sample.time_usec
-        if sample.reset or last is None or sample.time_usec <= last:
-            return
-        step = sample.time_usec - last
-        if self._step_usec is None or step < self._step_usec:
-            self._step_usec = step
-        elif step > 1.5 * self._step_usec:
-            self.sensor_skipped += round(step / self._step_usec) - 1
 
     def _housekeeping(self, now: float) -> None:
         hil_ok = now - self._last_hil_s <= HIL_SILENT_S
@@ -126,7 +115,7 @@ class FccNode:
             f"armed {fc.commander.armed}; hil rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} "
             f"gaps {st.seq_gaps}; rejected imu {est.imu_rejected} gps {est.gps_rejected} time {est.time_rejected}; "
             f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}; sensor samples late "
-            f"{self.sensor_late} skipped {self.sensor_skipped}; cpu {cpu:.2f} s, since armed {flight:.2f} s"
+            f"{self.sensor_late} skipped {fc.clock.skipped}; cpu {cpu:.2f} s, since armed {flight:.2f} s"
         )
 
 

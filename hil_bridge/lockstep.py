@@ -152,6 +152,8 @@ class HilClock:
         self.time_usec: int | None = None
         self.rejected = 0  # samples that did not advance time
         self.resets = 0
+        self.skipped = 0  # samples missing between two that came: steps of more than one period
+        self.period_usec: int | None = None  # the plant's step, as the smallest advance seen
 
     def update(self, time_usec: int, *, reset: bool = False) -> bool:
         """Adopt a sample's time; False (and counted) when it would not move the clock forward."""
@@ -163,6 +165,11 @@ class HilClock:
         if time_usec <= self.time_usec:
             self.rejected += 1
             return False
+        step = time_usec - self.time_usec
+        if self.period_usec is None or step < self.period_usec:
+            self.period_usec = step
+        elif step * 2 > 3 * self.period_usec:
+            self.skipped += round(step / self.period_usec) - 1
         self.time_usec = time_usec
         return True
 

@@ -24,12 +24,17 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from pymavlink.dialects.v20 import common as M
+
 import gcs
 from gcs import items as gi
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario
 from ruav_sim.figures import draw
 
+# Telemetry the orchestrator does not look at, stopped on its own link to each FCC (16 FCCs would otherwise send
+# it some 400 messages a second, for nothing; mode, arming, position and mission progress stay).
+UNWATCHED_STREAMS = (M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, M.MAVLINK_MSG_ID_VFR_HUD)
 SETUP_AT_S = 6.0  # simulated time at which missions are set up: the estimators have converged by then
 
 
@@ -131,6 +136,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
             vehicles = {}
             for spec in scenario.vehicles:
                 v = links[spec.sysid].wait_vehicle(spec.sysid, timeout_s=30.0)
+                for msg_id in UNWATCHED_STREAMS:  # this link only: a --gcs ground station keeps its own rates
+                    v.set_message_interval(msg_id, 0.0)
                 v.upload_mission(mission_for(spec, frame))
                 v.upload_fence(fence_for(scenario, frame))
                 ack = v.arm()

@@ -7,7 +7,7 @@ import time
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from hil_bridge.contract import SensorSample
+from hil_bridge.contract import ObstacleScan, SensorSample
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import HilClock
 from hil_bridge.loopback import synthetic_sample
@@ -66,3 +66,28 @@ def test_clock_refuses_time_that_does_not_advance() -> None:
     assert not clock.update(8000) and not clock.update(4000)
     assert clock.rejected == 2 and clock.time_usec == 8000 and clock.now_s == 0.008
     assert clock.update(0, reset=True) and clock.time_usec == 0 and clock.resets == 1
+
+
+def test_clock_counts_the_samples_missing_between_two() -> None:
+    clock = HilClock()
+    for t in (4000, 8000, 12000, 24000, 28000, 30000):  # 16000 and 20000 missing; 30000 is early, not missing
+        assert clock.update(t)
+    assert clock.skipped == 2 and clock.period_usec == 2000
+    assert clock.update(0, reset=True) and clock.skipped == 2
+
+
+def test_a_step_sent_in_one_write_is_the_frames_pymavlink_packs() -> None:
+    values = [synthetic_sample(k) for k in range(3)] + [ObstacleScan(time_usec=5, distances_m=(1.5,) * 72)]
+    with VirtualSerialLine() as line:
+        ep = MavEndpoint(line.open_owner_end(), 1, 1)
+        peer = open_serial_device(line.peer_path)
+        assert ep.send_values(values)
+        expected = b"".join(frame(v.to_message(), seq) for seq, v in enumerate(values))
+        got = b""
+        deadline = time.monotonic() + 2.0
+        while len(got) < len(expected) and time.monotonic() < deadline:
+            if peer.wait_readable(0.05):
+                got += peer.read_available()
+        peer.close()
+    assert got == expected, "the same MAVLink 2 bytes as one pymavlink pack per value, sequence numbers in order"
+    assert ep.stats.frames_tx == 4 and ep.stats.bytes_tx == len(expected)

@@ -43,11 +43,11 @@ def circle_swap_toml(n: int, radius_m: float | None = None, speed_m_s: float = 4
     ]
     for i in range(n):
         a = 2.0 * math.pi * i / n
-        n0, e0 = -r * math.cos(a), -r * math.sin(a)
+        n0, e0 = round(-r * math.cos(a), 3) + 0.0, round(-r * math.sin(a), 3) + 0.0  # + 0.0: no "-0.000"
         heading = math.degrees(a) % 360.0
         lines += ["", "[[vehicle]]", f"sysid = {i + 1}", f"start_ne_m = [{n0:.3f}, {e0:.3f}]",
                   f"start_heading_deg = {heading:.1f}", f"speed_m_s = {speed_m_s}",
-                  f"waypoints_ne_alt_m = [[{-n0:.3f}, {-e0:.3f}, 10.0]]"]  # fmt: skip
+                  f"waypoints_ne_alt_m = [[{-n0 + 0.0:.3f}, {-e0 + 0.0:.3f}, 10.0]]"]  # fmt: skip
     return "\n".join(lines) + "\n"
 
 

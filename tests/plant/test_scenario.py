@@ -223,3 +223,14 @@ def test_default_scenario_without_a_file() -> None:
     assert default_scenario().vehicles[0].start_ne_m == (0.0, 0.0)
     with pytest.raises(ScenarioError, match="vehicles"):
         default_scenario(0)
+
+
+def test_the_sixteen_swap_crosses_through_one_centre() -> None:
+    s = load_scenario(SCENARIOS / "sixteen_swap.toml")
+    assert len(s.vehicles) == 16 and len({v.sysid for v in s.vehicles}) == 16
+    for v in s.vehicles:
+        (n, e, alt), = v.waypoints_ne_alt_m
+        assert (n, e) == pytest.approx((-v.start_ne_m[0], -v.start_ne_m[1]), abs=1e-9), "its antipode"
+        assert math.hypot(*v.start_ne_m) == pytest.approx(60.0, abs=1e-3) and alt == 10.0
+    starts = [v.start_ne_m for v in s.vehicles]
+    assert min(math.dist(a, b) for i, a in enumerate(starts) for b in starts[i + 1:]) > 20.0  # 2 r sin(pi/16)
