@@ -35,6 +35,7 @@ from ruav_sim.figures import draw
 # Telemetry the orchestrator does not look at, stopped on its own link to each FCC (16 FCCs would otherwise send
 # it some 400 messages a second, for nothing; mode, arming, position and mission progress stay).
 UNWATCHED_STREAMS = (M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, M.MAVLINK_MSG_ID_VFR_HUD)
+LOCKSTEP_ANSWER_TIMEOUT_S = 5.0  # wall seconds the plant waits for an FCC's answer before holding its actuators
 SETUP_AT_S = 6.0  # simulated time at which missions are set up: the estimators have converged by then
 
 
@@ -109,6 +110,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                      "--duration-s", str(options.duration_s)]  # fmt: skip
         if not options.lockstep:
             plant_cmd.append("--realtime")
+        else:  # a loaded machine can hold an FCC up for longer than the plant's default bound: waiting keeps the
+            plant_cmd += ["--answer-timeout-s", str(LOCKSTEP_ANSWER_TIMEOUT_S)]  # run deterministic
         plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr)
         fccs: dict[int, subprocess.Popen[str]] = {}
