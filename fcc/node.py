@@ -70,13 +70,17 @@ class FccNode:
         for m in messages:
             kind = m.get_type()
             if kind == "HIL_SENSOR":
-                if now - self._last_hil_s > HIL_SILENT_S and fc.nav is not None:
+                sample = SensorSample.from_message(m)
+                # Sensors back after a silence, in simulated time too (a lockstep plant held up by a busy machine
+                # is silent in wall time only: nothing was missed, and the run must not depend on it).
+                gap_s = (sample.time_usec - fc.time_usec) * 1e-6
+                if now - self._last_hil_s > HIL_SILENT_S and gap_s > HIL_SILENT_S and fc.nav is not None:
                     fc.commander.hil_resumed()
                 self._last_hil_s = now
                 pending -= 1
                 self.sensor_late += pending > 0
                 t0 = time.perf_counter()
-                answer = fc.on_sensor(SensorSample.from_message(m))
+                answer = fc.on_sensor(sample)
                 self.cycle_times_s.append(time.perf_counter() - t0)
                 if self._cpu_at_arm_s is None and fc.commander.armed:
                     self._cpu_at_arm_s = time.process_time()
