@@ -151,7 +151,7 @@ class PlantNode:
     def _count_missed(self, previous_step_usec: int, started_late: bool) -> None:
         """Real time: a connected FCC whose answer to the previous step was not there by this step missed a cycle;
         it missed this step's deadline then, or when the step itself started more than one period late."""
-        if started_late and self._restarted:
+        if started_late and self.server.connected:  # not while waiting for the FCCs to start
             self.late_start_steps += 1
         for vid, state in self.server.vehicles.items():
             if state.connected and not state.closed and previous_step_usec > 0:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
@@ -116,3 +117,33 @@ def test_missing_scenario_is_a_one_line_error(tmp_path: Path) -> None:
     out = subprocess.run([sys.executable, "-m", "plant", "--pty-dir", str(tmp_path), "--scenario",
                           str(tmp_path / "nope.toml")], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "nope.toml" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_realtime_counts_the_deadlines_an_fcc_misses_and_its_late_answers(tmp_path: Path) -> None:
+    summary = tmp_path / "summary.json"
+    plant = start_plant(tmp_path, "--vehicles", "1", "--realtime", "--summary-json", str(summary))
+    try:
+        wait_for_link(tmp_path / "veh1", plant, timeout_s=120.0)
+        with open_serial_device(tmp_path / "veh1") as line:
+            ep = MavEndpoint(line, 1, mavlink.MAV_COMP_ID_AUTOPILOT1)
+            hover = lambda s: ActuatorCommand(s.time_usec, 0.0, 0.0, 0.0, -1.0)  # noqa: E731
+            fcc_answers(ep, 250, hover)  # on time (as far as the machine lets it)
+            held: list[SensorSample] = []
+            deadline = time.monotonic() + 1.0  # then silent for a second: every step of it misses its deadline
+            while time.monotonic() < deadline:
+                held += [SensorSample.from_message(m) for m in ep.poll(0.05) if m.get_type() == "HIL_SENSOR"]
+            for s in held:  # and those answers come far too late to be used
+                ep.send_value(hover(s))
+            fcc_answers(ep, 100, hover)
+        plant.send_signal(signal.SIGINT)
+        out, err = plant.communicate(timeout=20)
+    finally:
+        if plant.poll() is None:
+            plant.kill()
+    s = json.loads(summary.read_text())
+    v = s["vehicles"][0]
+    assert len(held) >= 5, "the plant went on sending while the FCC was silent"
+    # however fast this machine let the plant step: each held sample's step was followed by one without its answer
+    assert v["missed_deadlines"] >= len(held) - 2 and s["missed_deadlines"] == v["missed_deadlines"], (v, out)
+    assert v["late_answers"] >= len(held) - 2, v
+    assert "deadlines" in out and "late answers" in out
