@@ -118,7 +118,7 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         links: dict[int, gcs.Link] = {}
         try:
             _wait(lambda: all((Path(pty_dir) / f"veh{s}").exists() for s in sysids) or plant.poll() is not None,
-                  30.0, "the plant's ptys")  # fmt: skip
+                  120.0, "the plant's ptys")  # fmt: skip
             if plant.poll() is not None:
                 raise SetupError(f"ruav-plant exited: {' '.join(plant_err.lines)[-300:]}")
             params = out / "fcc_params.parm"
@@ -138,7 +138,7 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                 raise SetupError(f"ruav-plant exited: {' '.join(plant_err.lines)[-300:]}")
             vehicles = {}
             for spec in scenario.vehicles:
-                v = links[spec.sysid].wait_vehicle(spec.sysid, timeout_s=30.0)
+                v = links[spec.sysid].wait_vehicle(spec.sysid, timeout_s=120.0)
                 for msg_id in UNWATCHED_STREAMS:  # this link only: a --gcs ground station keeps its own rates
                     v.set_message_interval(msg_id, 0.0)
                 v.upload_mission(mission_for(spec, frame))
