@@ -66,7 +66,7 @@ class PlantNode:
         self.missed_cycles: dict[int, int] = {}  # real time: the answer to the previous step was not there
         self.missed_deadlines: dict[int, int] = {}  # real time: steps that started late or lacked that answer
         self.late_start_steps = 0  # real time: steps that started more than one period after they were due
-        self.flight_started_wall_s: float | None = None  # when the run proper began (after a set-up pause)
+        self.flight_started_wall_s: float | None = None  # when the run proper began (the end of a set-up pause)
         self.flight_started_sim_s = 0.0
         self.flight_started_cpu_s = 0.0
         self._last_late_log: dict[int, float] = {}
@@ -84,6 +84,7 @@ class PlantNode:
         pause_usec = None if opt.pause_at_s is None else round(opt.pause_at_s * 1e6)
         t0 = time.monotonic()
         wall_step = sim.dt_s
+        self.flight_started_wall_s, self.flight_started_cpu_s = t0, time.process_time()  # until a set-up pause
         while not self.stop_requested and (end_usec is None or sim.time_usec <= end_usec):
             if pause_usec is not None and sim.time_usec >= pause_usec:
                 pause_usec = None
