@@ -42,7 +42,7 @@ class FccNode:
         self._next_heartbeat_s = 0.0
         self._next_housekeeping_s = 0.0
         self.hil_silences = 0
-        self.sensor_skipped = 0  # HIL_SENSOR samples left unanswered: a newer one was already waiting (behind)
+        self.sensor_late = 0  # HIL_SENSOR samples handled when a newer one was already waiting (the FCC was behind)
         self._cpu_at_arm_s: float | None = None  # CPU time when first armed: the summary's cost of the flight
         self.cycle_times_s: deque[float] = deque(maxlen=100_000)  # control-cycle compute times, for the summary
 
@@ -71,13 +71,8 @@ class FccNode:
             kind = m.get_type()
             if kind == "HIL_SENSOR":
                 pending -= 1
+                self.sensor_late += pending > 0  # a newer sample is already waiting: we are behind
                 sample = SensorSample.from_message(m)
-                if pending > 0 and not sample.reset:
-                    # Behind (a real-time plant outpaced us): a newer sample is waiting, so answering this one
-                    # is wasted work that only puts us further behind. The estimator integrates over the gap.
-                    # (In lockstep one sample is outstanding at a time: this never happens.)
-                    self.sensor_skipped += 1
-                    continue
                 # Sensors back after a silence, in simulated time too (a lockstep plant held up by a busy machine
                 # is silent in wall time only: nothing was missed, and the run must not depend on it).
                 gap_s = (sample.time_usec - fc.time_usec) * 1e-6
@@ -123,8 +118,8 @@ class FccNode:
             f"ruav-fcc: {fc.counters.cycles} cycles, sim {fc.time_usec * 1e-6:.2f} s, {cycle}mode {fc.mode.name}, "
             f"armed {fc.commander.armed}; hil rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} "
             f"gaps {st.seq_gaps}; rejected imu {est.imu_rejected} gps {est.gps_rejected} time {est.time_rejected}; "
-            f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}; sensor samples skipped behind "
-            f"{self.sensor_skipped} missing {max(fc.clock.skipped - self.sensor_skipped, 0)}; cpu {cpu:.2f} s, "
+            f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}; sensor samples late "
+            f"{self.sensor_late} skipped {fc.clock.skipped}; cpu {cpu:.2f} s, "
             f"since armed {flight:.2f} s"
         )
 
