@@ -61,6 +61,7 @@ class FlightComputer:
         self.traffic = TrafficTable(radius_m=self.params.get("OA_ADSB_RAD_M"))
         self.commander.avoider = make_avoider(avoider_params(self.params))  # OA_ALGO
         self.commander.picture = ObstacleSet.empty()
+        self._picture_stale = False  # scans or traffic came since the picture was built
 
     def apply_params(self) -> None:
         """Take new parameter values (after PARAM_SET or a file load) into the flight logic."""
@@ -100,16 +101,17 @@ class FlightComputer:
         if nav is None or not nav.position_valid:
             return
         self.tracker.update(scan, (nav.position_ned_m[0], nav.position_ned_m[1]), nav.yaw_rad, nav.time_usec)
-        self._rebuild_picture()
+        self._picture_stale = True
 
     def on_traffic(self, report: TrafficReport) -> None:
         """ADSB_VEHICLE: another RUAV or a transponder-equipped mover."""
         if self.estimator.frame is None or self.nav is None:
             return
         self.traffic.update(report, self.estimator.frame, self.nav.time_usec)
-        self._rebuild_picture()
+        self._picture_stale = True  # rebuilt once before the next cycle, not once per report of a burst
 
     def _rebuild_picture(self) -> None:
+        self._picture_stale = False
         now = self.time_usec
         sources = int(self.params.get("OA_SOURCES"))
         empty = ObstacleSet.empty()
@@ -122,8 +124,10 @@ class FlightComputer:
     def on_sensor(self, sample: SensorSample) -> ActuatorCommand:
         """One control cycle; the answer carries the sample's time (lockstep matches on it)."""
         self.counters.cycles += 1
+        if self._picture_stale:  # at the clock of the reports' arrival, as if rebuilt on each
+            self._rebuild_picture()
         if sample.reset:
-            self._last_cycle_usec = None  # time starts again
+            self._restart()
         if not self.clock.update(sample.time_usec, reset=sample.reset):
             self.counters.sensor_rejected += 1
             return self._answer(sample.time_usec, self.last_output)
@@ -148,6 +152,24 @@ class FlightComputer:
             out = self.controller.update(nav, setpoint, dt)
         self.last_output = out
         return self._answer(sample.time_usec, out)
+
+    def _restart(self) -> None:
+        """A simulation reset: nothing timed or placed before it may leak into the new run (a lockstep run must
+        depend on the seed alone, not on how long this FCC ran before the plant restarted). The estimator resets
+        itself on the same sample; the commander and the obstacle picture start again here, the GCS's plans stay.
+        """
+        self._last_cycle_usec = None  # time starts again
+        self.nav = None
+        self.last_gps = None
+        self.last_output = IDLE
+        self._was_armed = False
+        self.controller.reset()
+        self.commander.restart()
+        self.known = ObstacleSet.empty()  # placed again in the new origin with the first fix (on_gps)
+        self.tracker = ScanTracker()
+        self.traffic = TrafficTable(radius_m=self.params.get("OA_ADSB_RAD_M"))
+        self.commander.picture = ObstacleSet.empty()
+        self._picture_stale = False
 
     def _answer(self, time_usec: int, out: Actuators) -> ActuatorCommand:
         return ActuatorCommand(

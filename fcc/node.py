@@ -29,6 +29,7 @@ from hil_bridge.serial_line import DeviceError, LinkClosed, open_serial_device
 
 DEFAULT_GCS = "udpout:127.0.0.1:14550"  # where QGroundControl listens
 HIL_SILENT_S = 1.0  # no HIL_SENSOR for this long (wall clock): the HIL link is reported unhealthy
+HOUSEKEEPING_EVERY_S = 0.005  # telemetry, events, protocol timeouts, heartbeats: checked this often (wall clock)
 
 
 class FccNode:
@@ -39,7 +40,10 @@ class FccNode:
         self.stop_requested = False
         self._last_hil_s = time.monotonic()
         self._next_heartbeat_s = 0.0
+        self._next_housekeeping_s = 0.0
         self.hil_silences = 0
+        self.sensor_late = 0  # HIL_SENSOR samples handled when a newer one was already waiting (the FCC was behind)
+        self._cpu_at_arm_s: float | None = None  # CPU time when first armed: the summary's cost of the flight
         self.cycle_times_s: deque[float] = deque(maxlen=100_000)  # control-cycle compute times, for the summary
 
     def request_stop(self, *_: object) -> None:
@@ -55,19 +59,31 @@ class FccNode:
                 self._hil_messages(now)
             if len(ready) > (self.hil.fileno() in ready):
                 self.gcs.poll(now)
-            self._housekeeping(now)
+            if now >= self._next_housekeeping_s:  # not on every sample: at thousands a second it would cost
+                self._next_housekeeping_s = now + HOUSEKEEPING_EVERY_S
+                self._housekeeping(now)
 
     def _hil_messages(self, now: float) -> None:
         fc = self.fc
-        for m in self.hil.poll():
+        messages = self.hil.poll()
+        pending = sum(m.get_type() == "HIL_SENSOR" for m in messages)
+        for m in messages:
             kind = m.get_type()
             if kind == "HIL_SENSOR":
-                if now - self._last_hil_s > HIL_SILENT_S and fc.nav is not None:
+                pending -= 1
+                self.sensor_late += pending > 0  # a newer sample is already waiting: we are behind
+                sample = SensorSample.from_message(m)
+                # Sensors back after a silence, in simulated time too (a lockstep plant held up by a busy machine
+                # is silent in wall time only: nothing was missed, and the run must not depend on it).
+                gap_s = (sample.time_usec - fc.time_usec) * 1e-6
+                if now - self._last_hil_s > HIL_SILENT_S and gap_s > HIL_SILENT_S and fc.nav is not None:
                     fc.commander.hil_resumed()
                 self._last_hil_s = now
                 t0 = time.perf_counter()
-                answer = fc.on_sensor(SensorSample.from_message(m))
+                answer = fc.on_sensor(sample)
                 self.cycle_times_s.append(time.perf_counter() - t0)
+                if self._cpu_at_arm_s is None and fc.commander.armed:
+                    self._cpu_at_arm_s = time.process_time()
                 self.hil.send_value(answer)
             elif kind == "HIL_GPS":
                 fc.on_gps(GpsFix.from_message(m))
@@ -91,6 +107,8 @@ class FccNode:
     def summary(self) -> str:
         fc, st = self.fc, self.hil.stats
         est = fc.estimator.counters
+        cpu = time.process_time()
+        flight = 0.0 if self._cpu_at_arm_s is None else cpu - self._cpu_at_arm_s
         times = sorted(self.cycle_times_s)
         cycle = ""
         if times:
@@ -100,7 +118,9 @@ class FccNode:
             f"ruav-fcc: {fc.counters.cycles} cycles, sim {fc.time_usec * 1e-6:.2f} s, {cycle}mode {fc.mode.name}, "
             f"armed {fc.commander.armed}; hil rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} "
             f"gaps {st.seq_gaps}; rejected imu {est.imu_rejected} gps {est.gps_rejected} time {est.time_rejected}; "
-            f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}"
+            f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}; sensor samples late "
+            f"{self.sensor_late} skipped {fc.clock.skipped}; cpu {cpu:.2f} s, "
+            f"since armed {flight:.2f} s"
         )
 
 

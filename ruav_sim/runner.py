@@ -25,6 +25,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from pymavlink.dialects.v20 import common as M
+
 import gcs
 from fcc.avoidance import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_code
 from gcs import items as gi
@@ -34,6 +36,10 @@ from plant.flightgear.sender import FlightGearConfig
 from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario, with_wind_flags
 from ruav_sim.figures import draw
 
+# Telemetry the orchestrator does not look at, stopped on its own link to each FCC (16 FCCs would otherwise send
+# it some 400 messages a second, for nothing; mode, arming, position and mission progress stay).
+UNWATCHED_STREAMS = (M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, M.MAVLINK_MSG_ID_VFR_HUD)
+LOCKSTEP_ANSWER_TIMEOUT_S = 5.0  # wall seconds the plant waits for an FCC's answer before holding its actuators
 SETUP_AT_S = 6.0  # simulated time at which missions are set up: the estimators have converged by then
 
 
@@ -56,7 +62,10 @@ class SimOptions:
     flightgear: FlightGearConfig | None = None  # passed on to the plant (docs/flightgear.md)
     wind: str | None = None  # --wind SPEED@FROM_DEG over the scenario's [world] wind (issue 14)
     turbulence: str | None = None  # --turbulence LEVEL
-    answer_timeout_s: float = 0.5  # the plant's lockstep wait for an FCC; a late one is stepped past (ruav-plant)
+    # the plant's wait for an FCC's answer (wall s) before it steps past it; None: LOCKSTEP_ANSWER_TIMEOUT_S in
+    # lockstep (a loaded machine can hold an FCC up longer than the plant's 0.5 s default), the plant's own in real time
+    answer_timeout_s: float | None = None
+    figures: bool = True
 
 
 def mission_for(spec: VehicleSpec, frame: LocalFrame) -> list[gi.MissionItem]:
@@ -113,20 +122,22 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         plant_cmd = [sys.executable, "-m", "plant", "--scenario", str(scenario_path), "--pty-dir", pty_dir,
                      "--model", options.model, "--truth-log", str(out / "truth.npz"),
                      "--summary-json", str(out / "plant_summary.json"), "--pause-at-s", str(SETUP_AT_S),
-                     "--duration-s", str(options.duration_s),
-                     "--answer-timeout-s", str(options.answer_timeout_s)]  # fmt: skip
+                     "--duration-s", str(options.duration_s)]  # fmt: skip
         if not options.lockstep:
             plant_cmd.append("--realtime")
         plant_cmd += flightgear_argv(options.flightgear)
         plant_cmd += [f"{flag}={value}" for flag, value in (("--wind", options.wind),
                       ("--turbulence", options.turbulence)) if value is not None]  # fmt: skip
+        if options.answer_timeout_s is not None or options.lockstep:
+            timeout_s = options.answer_timeout_s if options.answer_timeout_s is not None else LOCKSTEP_ANSWER_TIMEOUT_S
+            plant_cmd += ["--answer-timeout-s", str(timeout_s)]
         plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr, echo=options.flightgear is not None)
         fccs: dict[int, subprocess.Popen[str]] = {}
         links: dict[int, gcs.Link] = {}
         try:
             _wait(lambda: all((Path(pty_dir) / f"veh{s}").exists() for s in sysids) or plant.poll() is not None,
-                  30.0, "the plant's ptys")  # fmt: skip
+                  120.0, "the plant's ptys")  # fmt: skip
             if plant.poll() is not None:
                 raise SetupError(f"ruav-plant exited: {' '.join(plant_err.lines)[-300:]}")
             params = out / "fcc_params.parm"
@@ -146,7 +157,9 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                 raise SetupError(f"ruav-plant exited: {' '.join(plant_err.lines)[-300:]}")
             vehicles = {}
             for spec in scenario.vehicles:
-                v = links[spec.sysid].wait_vehicle(spec.sysid, timeout_s=30.0)
+                v = links[spec.sysid].wait_vehicle(spec.sysid, timeout_s=120.0)
+                for msg_id in UNWATCHED_STREAMS:  # this link only: a --gcs ground station keeps its own rates
+                    v.set_message_interval(msg_id, 0.0)
                 v.upload_mission(mission_for(spec, frame))
                 v.upload_fence(fence_for(scenario, frame))
                 ack = v.arm()
@@ -177,7 +190,7 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
     plant_summary = json.loads((out / "plant_summary.json").read_text())
     summary = _summary(plant_summary, complete, wall_s)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    summary["figures"] = [str(p) for p in draw(out / "truth.npz", scenario, out)]
+    summary["figures"] = [str(p) for p in draw(out / "truth.npz", scenario, out)] if options.figures else []
     return summary
 
 
@@ -232,6 +245,9 @@ def _summary(plant: dict, complete: dict[int, bool], wall_s: float) -> dict:
             "path_length_m": v["path_length_m"],
             "planned_length_m": v["planned_length_m"],
             "flight_time_s": v["flight_time_s"],
+            "late_steps": v.get("late_steps", 0),
+            "late_answers": v.get("late_answers", 0),
+            "missed_deadlines": v.get("missed_deadlines", 0),
         })
     sim_s = plant["sim_time_s"]
     return {
@@ -241,7 +257,10 @@ def _summary(plant: dict, complete: dict[int, bool], wall_s: float) -> dict:
         "min_separation_m": plant["min_separation_m"],
         "sim_time_s": sim_s,
         "wall_time_s": round(wall_s, 3),
-        "real_time_factor": round(sim_s / wall_s, 3) if wall_s > 0 else None,
+        "real_time_factor": round(sim_s / wall_s, 3) if wall_s > 0 else None,  # the whole run, set-up included
+        "flight_real_time_factor": plant.get("flight_real_time_factor"),  # from the end of set-up to the end
+        "late_steps": plant.get("late_steps", 0),
+        "missed_deadlines": plant.get("missed_deadlines", 0),
     }
 
 
@@ -300,8 +319,15 @@ def main(argv: list[str] | None = None) -> int:
     sep = summary["min_separation_m"]
     print(f"  run: collisions {summary['collisions']}, min separation {'-' if sep is None else f'{sep:.2f} m'}, "
           f"sim {summary['sim_time_s']:.0f} s in {summary['wall_time_s']:.0f} s wall "
-          f"(RTF {summary['real_time_factor']})")  # fmt: skip
+          f"(RTF {summary['real_time_factor']}, flight RTF {summary['flight_real_time_factor']}); late steps "
+          f"{summary['late_steps']}, missed deadlines {summary['missed_deadlines']}")  # fmt: skip
     print(f"  summary: {out / 'summary.json'}; figures: {', '.join(summary['figures'])}")
+    if not args.lockstep and summary["missed_deadlines"]:
+        print(f"ruav-sim: warning: the real-time run could not keep up: {summary['missed_deadlines']} missed "
+              "deadlines (per vehicle in summary.json)", file=sys.stderr)
+    if summary["late_steps"]:
+        print(f"ruav-sim: warning: {summary['late_steps']} steps went on without an FCC's answer (holding its last "
+              "actuators)", file=sys.stderr)
     problems = verdict(summary)
     for problem in problems:
         print(f"ruav-sim: {problem}", file=sys.stderr)
