@@ -49,7 +49,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("OA_LDMIN_M", _A.l_dmin_m, 1.0, 100.0, "m", "detection box minimum length l_dmin"),
     ParamSpec("OA_SL_S", _A.look_ahead_s, 0.0, 20.0, "s", "detection box look-ahead S_l (l_d = l_dmin + G_s S_l)"),
     ParamSpec("OA_BW_M_S", _A.braking_weight_m_s, 0.0, 5.0, "m/s", "braking weight B_w"),
-    # The margin flown is wider than the 1.0 m a run is judged by (DESIGN.md section 5): a helicopter tracks an
+    # The margin flown is wider than the 1.0 m a run is judged by (docs/cli.md): a helicopter tracks an
     # avoidance path to within about half a metre, and that must not come out of the required clearance.
     ParamSpec("OA_MARGIN_M", 1.6, 0.0, 10.0, "m", "safety margin around the vehicle"),
     ParamSpec("OA_LAT_GAIN", _A.lateral_gain_1_s, 0.0, 5.0, "1/s", "lateral force L_f (m) to speed (m/s)"),

@@ -1,4 +1,4 @@
-"""``ruav-fcc``: the flight control computer as a process (DESIGN.md section 5).
+"""``ruav-fcc``: the flight control computer as a process (docs/fcc.md, docs/cli.md).
 
 It opens the HIL device (a pty end or a real tty) and nothing else of the plant; each HIL_SENSOR is one control
 cycle, answered at once with HIL_ACTUATOR_CONTROLS stamped with the sample's time; HIL_GPS feeds the estimator.

@@ -1,4 +1,4 @@
-"""``ruav-gcs``: upload, download and clear plans, fly a mission, show a vehicle's status (DESIGN.md section 5).
+"""``ruav-gcs``: upload, download and clear plans, fly a mission, show a vehicle's status (docs/cli.md, docs/gcs.md).
 
     ruav-gcs --connect udpin:127.0.0.1:14550 upload mission.plan
     ruav-gcs --connect udpin:127.0.0.1:14550 download back.plan

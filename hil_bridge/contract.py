@@ -1,4 +1,4 @@
-"""The HIL message contract as typed values (DESIGN.md section 2).
+"""The HIL message contract as typed values (docs/hil-link.md, docs/frames-units.md).
 
 Each frozen dataclass is one MAVLink message in SI units; ``to_message()`` encodes it for pymavlink and
 ``from_message()`` decodes it back. Every unit conversion of the contract (degE7, mm, cm/s, cdeg, hPa, gauss) lives

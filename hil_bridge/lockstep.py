@@ -1,4 +1,4 @@
-"""Lockstep on both sides of the HIL link (DESIGN.md section 2, "Clock and lockstep").
+"""Lockstep on both sides of the HIL link (docs/hil-link.md, "Clock and lockstep").
 
 Plant side, ``LockstepServer``: send the sensors of step k to every FCC, then wait, bounded, until each has
 answered with a HIL_ACTUATOR_CONTROLS stamped with step k's time; report the ones that were late. An FCC that has

@@ -1,4 +1,4 @@
-"""``ruav-plant``: the world served to FCCs over serial lines (DESIGN.md section 5).
+"""``ruav-plant``: the world served to FCCs over serial lines (docs/cli.md).
 
 One virtual serial line per vehicle, its FCC end linked at ``DIR/veh<sysid>``. Lockstep (the default): the sensors
 of step k go to every FCC, the plant waits (bounded) for each connected FCC's answer, then integrates to k+1. An FCC
@@ -174,7 +174,7 @@ class PlantNode:
         return "; ".join(parts)
 
     def summary_dict(self, wall_s: float) -> dict[str, object]:
-        """The plant's part of DESIGN.md section 5's summary.json (mission completion is the FCCs' to say)."""
+        """The plant's part of docs/cli.md's summary.json (mission completion is the FCCs' to say)."""
         sim = self.sim
         clear = sim.clearance.summary().to_dict()
         by_sysid = {v["sysid"]: v for v in clear["vehicles"]}  # type: ignore[index, union-attr]
@@ -214,7 +214,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--vehicles", type=int, help="number of vehicles (default: the scenario's, or 1)")
     p.add_argument("--pty-dir", type=Path, required=True, help="where to link the FCC ends: DIR/veh1 .. DIR/vehN")
     p.add_argument("--model", choices=["heli", "jsbsim"], default="heli", help="the dynamics model (default: heli)")
-    p.add_argument("--scenario", type=Path, help="a scenario TOML file (DESIGN.md section 5)")
+    p.add_argument("--scenario", type=Path, help="a scenario TOML file (docs/plant-world.md)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help="(default)")
     mode.add_argument("--realtime", dest="lockstep", action="store_false", help="pace steps by the wall clock")

@@ -1,4 +1,4 @@
-"""Scenario files: TOML in the form of DESIGN.md section 5, loaded into frozen values with one-line errors.
+"""Scenario files: TOML in the form of docs/plant-world.md, loaded into frozen values with one-line errors.
 
 ```toml
 [home]                     # required
@@ -61,7 +61,7 @@ class VehicleSpec:
 
     @property
     def planned_length_m(self) -> float:
-        """Horizontal length of the polyline from the take-off point through the waypoints (DESIGN.md section 5)."""
+        """Horizontal length of the polyline from the take-off point through the waypoints (docs/cli.md)."""
         length = 0.0
         n0, e0 = self.start_ne_m
         for n1, e1, _ in self.waypoints_ne_alt_m:

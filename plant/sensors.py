@@ -1,4 +1,4 @@
-"""The vehicle's onboard sensors: IMU, barometer, magnetometer and GPS, from the plant's truth (DESIGN.md section 3).
+"""The vehicle's onboard sensors: IMU, barometer, magnetometer and GPS, from the plant's truth (docs/plant-world.md).
 
 Each sensor's parameters are a frozen dataclass; every field carries its unit in its name and a source tag:
   [ADIS]  ETH Zurich rotors_simulator / PX4 sitl_gazebo IMU plugin defaults, "for the ADIS16448" (its datasheet
@@ -41,7 +41,7 @@ class ImuParams:
     noise is the random-walk density and whose time constant is the correlation time.
     """
 
-    nominal_rate_hz: float = 250.0  # [P] DESIGN.md section 2; used for the first sample's dt
+    nominal_rate_hz: float = 250.0  # [P] docs/hil-link.md; used for the first sample's dt
     accel_noise_density_m_s2_rthz: float = 0.004  # [ADIS] 2 x 2.0e-3
     accel_bias_random_walk_m_s3_rthz: float = 0.006  # [ADIS] 2 x 3.0e-3
     accel_bias_correlation_time_s: float = 300.0  # [ADIS]
@@ -92,7 +92,7 @@ class GpsParams:
     wandering error, as a receiver's is) + a small white jitter; velocity error is white.
     """
 
-    rate_hz: float = 10.0  # [P] DESIGN.md section 2
+    rate_hz: float = 10.0  # [P] docs/hil-link.md
     latency_s: float = 0.1  # [PX4] of the order of EKF2_GPS_DELAY's default 110 ms
     horizontal_sigma_m: float = 0.4  # [P] stationary sigma per horizontal axis (a single-band receiver, open sky)
     vertical_sigma_m: float = 0.8  # [P] stationary sigma of the down axis

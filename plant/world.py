@@ -103,7 +103,7 @@ class _Movers:
 class World:
     """Queries on the scenario's world at a time t_s (seconds of simulated time since the start).
 
-    vehicle_height_m: the vertical extent of a vehicle, for "overlapping heights" (DESIGN.md section 3).
+    vehicle_height_m: the vertical extent of a vehicle, for "overlapping heights" (docs/paper.md, docs/plant-world.md).
     """
 
     def __init__(self, scenario: Scenario, *, vehicle_height_m: float = 1.0) -> None:
@@ -335,7 +335,7 @@ class ClearanceSummary:
     min_separation_t_s: float  # heights (inf / NaN if never)
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-ready (inf and NaN become None), in the summary.json vocabulary of DESIGN.md section 5."""
+        """JSON-ready (inf and NaN become None), in the summary.json vocabulary of docs/cli.md."""
 
         def num(x: float) -> float | None:
             return x if math.isfinite(x) else None

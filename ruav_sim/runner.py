@@ -1,11 +1,11 @@
-"""``ruav-sim SCENARIO``: a whole scenario flown by separate processes, as on the bench (DESIGN.md section 5).
+"""``ruav-sim SCENARIO``: a whole scenario flown by separate processes, as on the bench (docs/cli.md).
 
 It starts ``ruav-plant`` and one ``ruav-fcc`` per vehicle over ptys, and plays the ground station through the
 ``gcs`` library over UDP: each vehicle gets its mission (take-off, the scenario's waypoints at its speed, a landing
 at the last one) and the known obstacles as its fence (circle exclusions), is armed and started. The plant is held
 at ``SETUP_AT_S`` of simulated time while this happens, so in lockstep the run depends on the seed alone. It then
 waits until every vehicle has landed (or ``--duration-s`` of simulated time passes), and writes into OUT:
-``summary.json`` (DESIGN.md section 5's keys), one tlog per vehicle, the plant's truth log, and the figures
+``summary.json`` (docs/cli.md's keys), one tlog per vehicle, the plant's truth log, and the figures
 (trajectories, and altitude, yaw rate, pitch and roll against time). It exits 1 when a vehicle collided or did not
 complete its mission, 2 on a setup error.
 """

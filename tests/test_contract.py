@@ -155,7 +155,7 @@ def test_decode_dispatches_by_type() -> None:
 
 
 def test_hil_sensor_frame_size_matches_the_design() -> None:
-    """DESIGN.md: HIL_SENSOR is 74-77 bytes on the wire in MAVLink 2 (the pacing bounds assume it)."""
+    """docs/hil-link.md: HIL_SENSOR is 74-77 bytes on the wire in MAVLink 2 (the pacing bounds assume it)."""
     s = SensorSample(1, (0.1, 0.2, -9.8), (0.01, 0.02, 0.03), (0.2, 0.0, 0.4), 1013.0, 10.0, 15.0)
     n = len(s.to_message().pack(mavlink.MAVLink(None, 1, 1)))
     assert 74 <= n <= 77

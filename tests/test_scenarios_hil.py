@@ -17,7 +17,7 @@ from tests.flight_harness import fly_scenario
 pytestmark = pytest.mark.hil
 
 SCENARIOS = sorted(Path(__file__).resolve().parent.parent.joinpath("scenarios").glob("*.toml"))
-SAFETY_MARGIN_M = 1.0  # DESIGN.md section 5's default
+SAFETY_MARGIN_M = 1.0  # docs/cli.md: ruav-sim's margin
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda p: p.stem)

@@ -1,4 +1,4 @@
-"""Obstacle avoidance (paper 4.2-4.3, DESIGN.md section 4): the obstacle picture and the steering behaviour."""
+"""Obstacle avoidance (paper 4.2-4.3, docs/avoidance.md): the obstacle picture and the steering behaviour."""
 
 from fcc.avoidance.obstacles import (
     ALL_SOURCES,

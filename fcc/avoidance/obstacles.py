@@ -1,6 +1,6 @@
 """The obstacle picture of the FCC: every obstacle it knows of as a circle in the horizontal plane (docs/avoidance.md).
 
-Three sources feed it (DESIGN.md section 4, ODA step 2):
+Three sources feed it (docs/paper.md, ODA step 2):
 
 * KNOWN: the fence's circle exclusions (and polygon exclusions, as their circumscribed circle), from the GCS;
 * SENSED: the onboard range scan (OBSTACLE_DISTANCE), its hits clustered into circles and tracked scan to scan
@@ -40,7 +40,7 @@ SENSED = 2  # from the range scan
 TRAFFIC = 4  # from ADS-B
 ALL_SOURCES = KNOWN | SENSED | TRAFFIC
 
-RUAV_RADIUS_M = 0.775  # X-Cell 60 main-rotor radius (DESIGN.md section 3)
+RUAV_RADIUS_M = 0.775  # X-Cell 60 main-rotor radius (docs/paper.md)
 
 
 def _ro(a: ArrayLike, dtype: type, shape_tail: tuple[int, ...] = ()) -> NDArray:

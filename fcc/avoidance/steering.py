@@ -1,4 +1,4 @@
-"""Obstacle Detection (ODA) and Obstacle Avoidance (OAA), paper 4.2-4.3 in DESIGN.md section 4's corrected form.
+"""Obstacle Detection (ODA) and Obstacle Avoidance (OAA), paper 4.2-4.3 in docs/paper.md's corrected form.
 
 Horizontal plane, NED (north, east) metres; local frames have x along the box's direction and y to its right.
 Positions are complex numbers n + i e inside this module (a rotation is one complex product; i times a direction
@@ -11,7 +11,7 @@ numpy expression over all of them; the chosen obstacle is then worked out in pla
   <= 0); the closest x_ip wins. In the relative frame C_x / |v_rel| is OpenSteer's time of closest approach
   t = -(dp . dv) / |dv|^2 and |C_y| the miss distance there.
 * ``avoidance_velocity``: L_f = s (E_br + s C_y) M_x, M_x = 1 + (l_d - C_x) / l_d, s the side (+1 right, -1 left;
-  with the natural side s = -sign(C_y) this is DESIGN.md's -sign(C_y) (E_br - |C_y|) M_x); B_f = -B_w (l_d - C_x)
+  with the natural side s = -sign(C_y) this is docs/paper.md's -sign(C_y) (E_br - |C_y|) M_x); B_f = -B_w (l_d - C_x)
   / l_d along the (relative) velocity; rotated back to NED.
 * ``avoidance_waypoint``: the tangent point from the vehicle to the circle of radius E_br + a margin around the
   obstacle on the chosen side (for a mover: in the frame moving with it).

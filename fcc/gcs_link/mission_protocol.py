@@ -2,7 +2,7 @@
 
 One explicit state machine for the three plan types (MISSION, FENCE, RALLY): IDLE, RECEIVING (an upload) and
 SENDING (a download). Times are wall-clock seconds passed in (the protocol faces a GCS, which lives in wall time,
-DESIGN.md section 2), so the machine is pure and testable without sockets; ``handle`` and ``tick`` return the
+docs/hil-link.md), so the machine is pure and testable without sockets; ``handle`` and ``tick`` return the
 replies to send, each addressed to the partner that caused it.
 
 Upload: MISSION_COUNT -> MISSION_REQUEST_INT(0) ... -> MISSION_ACK. Items must come in order; one out of order is

@@ -1,4 +1,4 @@
-"""Point-navigation guidance along a leg (paper section 4.1, eq. 12-17, as DESIGN.md section 4 corrects them).
+"""Point-navigation guidance along a leg (paper section 4.1, eq. 12-17, as docs/paper.md corrects them).
 
 Pure functions over plain floats, horizontal plane, NE metres:
 

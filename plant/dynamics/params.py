@@ -74,7 +74,7 @@ class HeliParams:
 
     @property
     def vehicle_radius_m(self) -> float:
-        """The vehicle's size for collision tests: its main-rotor radius (DESIGN.md section 3)."""
+        """The vehicle's size for collision tests: its main-rotor radius (docs/plant-world.md)."""
         return self.main_rotor_radius_m
 
 

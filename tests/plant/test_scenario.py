@@ -1,4 +1,4 @@
-"""Scenario files: the shipped ones load and are what DESIGN.md section 6 says; every error is one line naming the
+"""Scenario files: the shipped ones load and are what docs/paper.md says; every error is one line naming the
 file and the key."""
 
 from __future__ import annotations
