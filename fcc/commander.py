@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, replace
-from enum import IntEnum
+from enum import Enum, IntEnum
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -69,9 +69,26 @@ class CommanderParams:
     guidance: GuidanceParams = GuidanceParams()
 
 
+class CommandResult(Enum):
+    """What the commander answers a request with; the GCS endpoint maps it to MAV_RESULT."""
+
+    ACCEPTED = "accepted"
+    DENIED = "denied"  # not now, and not until something changes (not armed, no mission, bad value)
+    TEMPORARILY_REJECTED = "temporarily rejected"  # busy: try again shortly
+
+
+class Severity(Enum):
+    """How much an event matters to whoever flies the vehicle; the GCS endpoint maps it to MAV_SEVERITY."""
+
+    EMERGENCY = "emergency"
+    CRITICAL = "critical"
+    WARNING = "warning"
+    INFO = "info"
+
+
 @dataclass(frozen=True, slots=True)
 class Event:
-    severity: int  # MAV_SEVERITY
+    severity: Severity
     text: str
 
 
@@ -105,7 +122,7 @@ class Commander:
         self.picture: ObstacleSet | None = None
 
     # --- inputs from the node ---------------------------------------------------------------------------------
-    def say(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+    def say(self, text: str, severity: Severity = Severity.INFO) -> None:
         self.events.append(Event(severity, text))
 
     def set_mission(self, items: tuple[MissionItem, ...]) -> None:
@@ -127,72 +144,72 @@ class Commander:
             return "not landed"
         return None
 
-    def arm(self, converged: bool) -> int:
+    def arm(self, converged: bool) -> CommandResult:
         if self.armed:
-            return mavlink.MAV_RESULT_ACCEPTED
+            return CommandResult.ACCEPTED
         why = self.prearm_failure() or (None if converged else "estimator not converged")
         if why is not None:
-            self.say(f"Arming denied: {why}", mavlink.MAV_SEVERITY_CRITICAL)
-            return mavlink.MAV_RESULT_DENIED
+            self.say(f"Arming denied: {why}", Severity.CRITICAL)
+            return CommandResult.DENIED
         assert self.nav is not None
         self.armed = True
         self.home_ned_m = self.nav.position_ned_m  # home is where the vehicle armed
         self._idle_since_usec = self.nav.time_usec
         self.mode = FlightMode.STANDBY
         self.say("Armed")
-        return mavlink.MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
-    def disarm(self, force: bool = False) -> int:
+    def disarm(self, force: bool = False) -> CommandResult:
         if not self.armed:
-            return mavlink.MAV_RESULT_ACCEPTED
+            return CommandResult.ACCEPTED
         if not force and self.nav is not None and not self.nav.on_ground:
-            self.say("Disarm denied: in flight (use force)", mavlink.MAV_SEVERITY_WARNING)
-            return mavlink.MAV_RESULT_DENIED
+            self.say("Disarm denied: in flight (use force)", Severity.WARNING)
+            return CommandResult.DENIED
         self._disarm("Disarmed")
-        return mavlink.MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
-    def takeoff(self, altitude_m: float | None = None) -> int:
+    def takeoff(self, altitude_m: float | None = None) -> CommandResult:
         """NAV_TAKEOFF: climb to ``altitude_m`` above home (NaN or None: TAKEOFF_ALT_M)."""
         if altitude_m is not None and math.isfinite(altitude_m) and not 1.0 <= altitude_m <= 500.0:
-            return mavlink.MAV_RESULT_DENIED
+            return CommandResult.DENIED
         if not self.armed or self.nav is None or not self.gps_ok:
-            self.say("Takeoff denied: not armed", mavlink.MAV_SEVERITY_WARNING)
-            return mavlink.MAV_RESULT_DENIED
+            self.say("Takeoff denied: not armed", Severity.WARNING)
+            return CommandResult.DENIED
         alt = altitude_m if altitude_m is not None and math.isfinite(altitude_m) else self.params.takeoff_alt_m
         self._start_takeoff(alt, then_mission=False)
-        return mavlink.MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
-    def set_mode(self, mode: FlightMode) -> int:
+    def set_mode(self, mode: FlightMode) -> CommandResult:
         if mode == self.mode:
-            return mavlink.MAV_RESULT_ACCEPTED
+            return CommandResult.ACCEPTED
         if not self.armed:
             if mode == FlightMode.STANDBY:
-                return mavlink.MAV_RESULT_ACCEPTED
-            self.say(f"{mode.name} denied: not armed", mavlink.MAV_SEVERITY_WARNING)
-            return mavlink.MAV_RESULT_DENIED
+                return CommandResult.ACCEPTED
+            self.say(f"{mode.name} denied: not armed", Severity.WARNING)
+            return CommandResult.DENIED
         if self.nav is None:
-            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+            return CommandResult.TEMPORARILY_REJECTED
         if mode == FlightMode.MISSION:
             return self.start_mission()
         if mode == FlightMode.TAKEOFF:
             return self.takeoff(None)
         if mode in (FlightMode.HOLD, FlightMode.RTL) and not self.gps_ok:
-            self.say(f"{mode.name} denied: no GPS", mavlink.MAV_SEVERITY_WARNING)
-            return mavlink.MAV_RESULT_DENIED
+            self.say(f"{mode.name} denied: no GPS", Severity.WARNING)
+            return CommandResult.DENIED
         if mode == FlightMode.STANDBY:
-            return mavlink.MAV_RESULT_DENIED if not self.nav.on_ground else mavlink.MAV_RESULT_ACCEPTED
+            return CommandResult.DENIED if not self.nav.on_ground else CommandResult.ACCEPTED
         self._enter(mode, f"Mode {mode.name}")
-        return mavlink.MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
-    def start_mission(self, first_seq: int | None = None) -> int:
+    def start_mission(self, first_seq: int | None = None) -> CommandResult:
         if not self.armed or self.nav is None:
-            self.say("Mission denied: not armed", mavlink.MAV_SEVERITY_WARNING)
-            return mavlink.MAV_RESULT_DENIED
+            self.say("Mission denied: not armed", Severity.WARNING)
+            return CommandResult.DENIED
         if not self.mission:
-            self.say("Mission denied: no mission", mavlink.MAV_SEVERITY_WARNING)
-            return mavlink.MAV_RESULT_DENIED
+            self.say("Mission denied: no mission", Severity.WARNING)
+            return CommandResult.DENIED
         if first_seq is not None and not self.sequencer.set_current(first_seq):
-            return mavlink.MAV_RESULT_DENIED
+            return CommandResult.DENIED
         if self.sequencer.finished:
             self.sequencer = MissionSequencer(self.mission)
         if self.nav.on_ground:  # a mission from the ground starts with a climb
@@ -201,49 +218,49 @@ class Commander:
             if first is not None and first.command == mavlink.MAV_CMD_NAV_TAKEOFF:
                 alt = self._item_height_m(first)
             self._start_takeoff(alt, then_mission=True)
-            return mavlink.MAV_RESULT_ACCEPTED
+            return CommandResult.ACCEPTED
         self._enter(FlightMode.MISSION, "Mission started")
-        return mavlink.MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
-    def set_current(self, seq: int) -> int:
+    def set_current(self, seq: int) -> CommandResult:
         if not self.sequencer.set_current(seq):
-            return mavlink.MAV_RESULT_DENIED
+            return CommandResult.DENIED
         self._leg_start = None
         self._loiter_until_usec = None
-        return mavlink.MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
-    def change_speed(self, speed_m_s: float) -> int:
+    def change_speed(self, speed_m_s: float) -> CommandResult:
         if not (math.isfinite(speed_m_s) and 0.0 < speed_m_s <= 20.0):
-            return mavlink.MAV_RESULT_DENIED
+            return CommandResult.DENIED
         self.speed_m_s = speed_m_s
-        return mavlink.MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
-    def reposition(self, north_m: float, east_m: float, down_m: float | None) -> int:
+    def reposition(self, north_m: float, east_m: float, down_m: float | None) -> CommandResult:
         """DO_REPOSITION: hold at a new point (the current height when down_m is None)."""
         if not self.armed or self.nav is None or self.nav.on_ground or not self.gps_ok:
-            return mavlink.MAV_RESULT_DENIED
+            return CommandResult.DENIED
         d = self.nav.position_ned_m[2] if down_m is None else down_m
         self.mode = FlightMode.HOLD
         self._hold_point = (north_m, east_m, d, self.nav.yaw_rad)
         self.say("Repositioning")
-        return mavlink.MAV_RESULT_ACCEPTED
+        return CommandResult.ACCEPTED
 
     def gcs_lost(self) -> None:
         action = self.params.gcs_failsafe_action
         if not self.armed or self.nav is None or self.nav.on_ground or action == 0:
             return
         if action == 2 and self.mode == FlightMode.MISSION:
-            self.say("GCS link lost: continuing the mission", mavlink.MAV_SEVERITY_WARNING)
+            self.say("GCS link lost: continuing the mission", Severity.WARNING)
             return
         if self.mode not in (FlightMode.RTL, FlightMode.LAND):
-            self._enter(FlightMode.RTL, "GCS link lost: returning", mavlink.MAV_SEVERITY_CRITICAL)
+            self._enter(FlightMode.RTL, "GCS link lost: returning", Severity.CRITICAL)
 
     def hil_resumed(self) -> None:
         """Sensors came back after a silence: whatever was under way, hold first."""
         if self.armed and self.nav is not None and not self.nav.on_ground and self.mode not in (
             FlightMode.LAND, FlightMode.RTL
         ):  # fmt: skip
-            self._enter(FlightMode.HOLD, "HIL link back: holding", mavlink.MAV_SEVERITY_WARNING)
+            self._enter(FlightMode.HOLD, "HIL link back: holding", Severity.WARNING)
 
     # --- the cycle --------------------------------------------------------------------------------------------
     def update(self, nav: NavState, gps_ok: bool, imu_failed: bool) -> ControlSetpoint | None:
@@ -479,7 +496,7 @@ class Commander:
         self.reached.append(seq)
         self._loiter_until_usec = None
 
-    def _enter(self, mode: FlightMode, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
+    def _enter(self, mode: FlightMode, text: str, severity: Severity = Severity.INFO) -> None:
         self.mode = mode
         if self.avoider is not None:
             self.avoider.reset()
@@ -502,8 +519,8 @@ class Commander:
     def _failsafes(self, gps_ok: bool, imu_failed: bool) -> None:
         airborne = self.armed and self.nav is not None and not self.nav.on_ground
         if self.gps_ok and not gps_ok and airborne and self.mode != FlightMode.LAND:
-            self._enter(FlightMode.LAND, "GPS lost: landing", mavlink.MAV_SEVERITY_CRITICAL)
+            self._enter(FlightMode.LAND, "GPS lost: landing", Severity.CRITICAL)
         if imu_failed and not self.imu_failed and airborne and self.mode != FlightMode.LAND:
-            self._enter(FlightMode.LAND, "IMU data invalid: landing", mavlink.MAV_SEVERITY_EMERGENCY)
+            self._enter(FlightMode.LAND, "IMU data invalid: landing", Severity.EMERGENCY)
         self.gps_ok = gps_ok
         self.imu_failed = imu_failed

@@ -20,7 +20,7 @@ from fcc.avoidance import (
     fuse,
     obstacles_from_fence,
 )
-from fcc.commander import Commander, CommanderParams, FlightMode
+from fcc.commander import Commander, CommanderParams, CommandResult, FlightMode
 from fcc.control.controller import HeliController
 from fcc.control.setpoint import Actuators
 from fcc.estimation import Estimator
@@ -156,7 +156,7 @@ class FlightComputer:
         self._rebuild_picture()
 
     # --- GCS-facing conveniences ------------------------------------------------------------------------------
-    def arm(self) -> int:
+    def arm(self) -> CommandResult:
         return self.commander.arm(self.estimator.converged)
 
     @property

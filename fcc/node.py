@@ -18,6 +18,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from fcc.commander import Severity
 from fcc.core import FlightComputer
 from fcc.fcc_params import make_registry
 from fcc.gcs_link.server import COMPONENT_ID, GcsServer
@@ -80,7 +81,7 @@ class FccNode:
         hil_ok = now - self._last_hil_s <= HIL_SILENT_S
         if self.gcs.hil_ok and not hil_ok:
             self.hil_silences += 1
-            self.fc.commander.say("HIL link silent: no sensor data", mavlink.MAV_SEVERITY_CRITICAL)
+            self.fc.commander.say("HIL link silent: no sensor data", Severity.CRITICAL)
         self.gcs.hil_ok = hil_ok
         if now >= self._next_heartbeat_s:
             self._next_heartbeat_s = now + 1.0

@@ -10,7 +10,8 @@ receiver's job, e.g. the FCC's estimator).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from enum import Enum
 from typing import ClassVar
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -274,12 +275,26 @@ class ActuatorCommand:
         )
 
 
+class ScanFrame(Enum):
+    """What a range scan's sector bearings are measured from (OBSTACLE_DISTANCE.frame, decoded)."""
+
+    BODY = "body"  # the vehicle's nose, clockwise: MAV_FRAME_BODY_FRD
+    NORTH = "north"  # north, clockwise: every other frame (the spec's default MAV_FRAME_GLOBAL is north-aligned)
+
+
+_SCAN_FRAME_TO_WIRE = {ScanFrame.BODY: mavlink.MAV_FRAME_BODY_FRD, ScanFrame.NORTH: mavlink.MAV_FRAME_LOCAL_NED}
+
+
+def scan_frame_from_wire(frame: int) -> ScanFrame:
+    return ScanFrame.BODY if frame == mavlink.MAV_FRAME_BODY_FRD else ScanFrame.NORTH
+
+
 @dataclass(frozen=True, slots=True)
 class ObstacleScan:
     """OBSTACLE_DISTANCE: a horizontal range scan of 72 sectors (plant -> FCC, 10 Hz).
 
     ``distances_m[i]`` is the range in the sector centred at ``angle_offset_deg + i * increment_deg`` (clockwise,
-    from the body's nose for MAV_FRAME_BODY_FRD or from north for MAV_FRAME_LOCAL_NED); ``math.inf`` means nothing
+    from the body's nose for ``ScanFrame.BODY`` or from north for ``ScanFrame.NORTH``); ``math.inf`` means nothing
     within ``max_distance_m``, ``math.nan`` means unknown or unused.
     """
 
@@ -289,7 +304,7 @@ class ObstacleScan:
     max_distance_m: float = 40.0
     increment_deg: float = 5.0
     angle_offset_deg: float = 0.0
-    frame: int = mavlink.MAV_FRAME_BODY_FRD
+    frame: ScanFrame = ScanFrame.BODY
     sensor_type: int = mavlink.MAV_DISTANCE_SENSOR_LASER
 
     def sector_bearing_rad(self, index: int) -> float:
@@ -317,7 +332,7 @@ class ObstacleScan:
             max_cm,
             _f32(inc),  # increment_f takes precedence over the integer field when non-zero
             _f32(self.angle_offset_deg),
-            self.frame,
+            _SCAN_FRAME_TO_WIRE[self.frame],
         )
 
     @classmethod
@@ -338,18 +353,9 @@ class ObstacleScan:
             max_distance_m=max_cm * 0.01,
             increment_deg=m.increment_f if m.increment_f > 0.0 else float(m.increment),
             angle_offset_deg=m.angle_offset,
-            frame=m.frame,
+            frame=scan_frame_from_wire(m.frame),
             sensor_type=m.sensor_type,
         )
-
-
-_ADSB_VALID = (
-    mavlink.ADSB_FLAGS_VALID_COORDS
-    | mavlink.ADSB_FLAGS_VALID_ALTITUDE
-    | mavlink.ADSB_FLAGS_VALID_HEADING
-    | mavlink.ADSB_FLAGS_VALID_VELOCITY
-    | mavlink.ADSB_FLAGS_VALID_CALLSIGN
-)
 
 
 @dataclass(frozen=True, slots=True)
@@ -357,7 +363,8 @@ class TrafficReport:
     """ADSB_VEHICLE: one cooperative target (plant -> FCC, about 2 Hz per target).
 
     ``course_rad`` is the direction of horizontal motion (clockwise from north); ``climb_rate_m_s`` is positive
-    up, as ADS-B reports it.
+    up, as ADS-B reports it. The ``*_valid`` booleans are ADSB_FLAGS_VALID_COORDS, _ALTITUDE, _HEADING, _VELOCITY
+    and _CALLSIGN, decoded; a value whose flag is false is not to be used.
     """
 
     icao_address: int
@@ -371,7 +378,21 @@ class TrafficReport:
     emitter_type: int = mavlink.ADSB_EMITTER_TYPE_UAV
     time_since_last_contact_s: int = 0
     squawk: int = 0
-    flags: int = field(default=_ADSB_VALID)
+    coords_valid: bool = True
+    altitude_valid: bool = True
+    heading_valid: bool = True
+    velocity_valid: bool = True
+    callsign_valid: bool = True
+
+    @property
+    def _wire_flags(self) -> int:
+        return (
+            (mavlink.ADSB_FLAGS_VALID_COORDS if self.coords_valid else 0)
+            | (mavlink.ADSB_FLAGS_VALID_ALTITUDE if self.altitude_valid else 0)
+            | (mavlink.ADSB_FLAGS_VALID_HEADING if self.heading_valid else 0)
+            | (mavlink.ADSB_FLAGS_VALID_VELOCITY if self.velocity_valid else 0)
+            | (mavlink.ADSB_FLAGS_VALID_CALLSIGN if self.callsign_valid else 0)
+        )
 
     @property
     def velocity_ne_m_s(self) -> tuple[float, float]:
@@ -393,7 +414,7 @@ class TrafficReport:
             self.callsign.encode("ascii", "replace")[:8],
             self.emitter_type,
             min(max(self.time_since_last_contact_s, 0), 255),
-            self.flags & 0xFFFF,
+            self._wire_flags,
             self.squawk & 0xFFFF,
         )
 
@@ -412,7 +433,11 @@ class TrafficReport:
             emitter_type=m.emitter_type,
             time_since_last_contact_s=m.tslc,
             squawk=m.squawk,
-            flags=m.flags,
+            coords_valid=bool(m.flags & mavlink.ADSB_FLAGS_VALID_COORDS),
+            altitude_valid=bool(m.flags & mavlink.ADSB_FLAGS_VALID_ALTITUDE),
+            heading_valid=bool(m.flags & mavlink.ADSB_FLAGS_VALID_HEADING),
+            velocity_valid=bool(m.flags & mavlink.ADSB_FLAGS_VALID_VELOCITY),
+            callsign_valid=bool(m.flags & mavlink.ADSB_FLAGS_VALID_CALLSIGN),
         )
 
 

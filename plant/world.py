@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from pymavlink.dialects.v20 import common as mavlink
 
 from hil_bridge.contract import OBSTACLE_SECTORS, ObstacleScan, TrafficReport
 from hil_bridge.geo import LocalFrame
@@ -29,7 +28,6 @@ OBSTACLE_ICAO_BASE = 0x200000  # of a transponder-equipped mover = base + its nu
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
-_ADSB_DEFAULT_FLAGS: int = TrafficReport.__dataclass_fields__["flags"].default  # the contract's "all valid"
 _SECTOR_OFFSETS_RAD = np.radians(np.arange(OBSTACLE_SECTORS) * SECTOR_INCREMENT_DEG)
 _SECTOR_UNIT = np.column_stack((np.cos(_SECTOR_OFFSETS_RAD), np.sin(_SECTOR_OFFSETS_RAD)))  # at yaw 0, (72, 2)
 
@@ -260,7 +258,7 @@ class World:
 
         positions and velocities are (V, 3) NED; the range is then the slant range. (V, 2) north/east arrays are
         accepted too: the range is then horizontal, and the vehicles' reports carry no valid altitude (home
-        altitude, without ADSB_FLAGS_VALID_ALTITUDE) and no climb rate.
+        altitude, with ``altitude_valid`` false) and no climb rate.
         """
         pos = np.asarray(positions_ned_m, dtype=float)
         vel = np.asarray(velocities_ned_m_s, dtype=float)
@@ -273,7 +271,6 @@ class World:
         if vel.shape[1] == 2:
             vel = np.column_stack((vel, np.zeros(v)))
         own = pos[own_index]
-        flags = _ADSB_DEFAULT_FLAGS if has_alt else _ADSB_DEFAULT_FLAGS & ~mavlink.ADSB_FLAGS_VALID_ALTITUDE
         reports: list[TrafficReport] = []
         in_range = np.linalg.norm(pos - own, axis=1) <= self.adsb_range_m
         in_range[own_index] = False
@@ -292,7 +289,7 @@ class World:
                     ground_speed_m_s=math.hypot(vn, ve),
                     climb_rate_m_s=-vd,
                     callsign=f"RUAV{sysid}",
-                    flags=flags,
+                    altitude_valid=has_alt,
                 )
             )
         if self._transponder.any():

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from fcc.commander import CommandResult
 from fcc.core import FlightComputer
 from fcc.mission import MissionItem
 from fcc.nav_state import euler_from_quat
@@ -110,7 +111,7 @@ class InProcessFlight:
         fc = self.fcs[sysid]
         ready = self.run_until(lambda: fc.estimator.converged and fc.commander.prearm_failure() is None, timeout_s)
         assert ready, f"not ready to arm: {fc.commander.prearm_failure() or 'estimator not converged'}"
-        assert fc.arm() == mavlink.MAV_RESULT_ACCEPTED, list(fc.commander.events)
+        assert fc.arm() is CommandResult.ACCEPTED, list(fc.commander.events)
 
 
 def scenario_mission(f: InProcessFlight, sysid: int) -> tuple[MissionItem, ...]:
@@ -150,7 +151,7 @@ def fly_scenario(scenario: Scenario, avoidance: bool = True, timeout_s: float = 
     for sysid, fc in f.fcs.items():
         fc.commander.set_mission(scenario_mission(f, sysid))
         fc.set_fence(scenario_fence(f))
-        assert fc.commander.start_mission() == mavlink.MAV_RESULT_ACCEPTED
+        assert fc.commander.start_mission() is CommandResult.ACCEPTED
     f.run_until(lambda: all(not fc.commander.armed for fc in f.fcs.values()), timeout_s)
     return f
 

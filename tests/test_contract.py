@@ -125,6 +125,7 @@ def test_obstacle_scan_round_trip_and_sentinels() -> None:
     assert m.distances[3] == contract.UINT16_MAX and m.distances[4] == 4001 and m.distances[71] == 4001
     assert m.increment == 5 and m.increment_f == 5.0 and m.frame == mavlink.MAV_FRAME_BODY_FRD
     back = ObstacleScan.from_message(m)
+    assert back.frame is contract.ScanFrame.BODY
     assert back.distances_m[1] == pytest.approx(12.34)
     assert math.isnan(back.distances_m[3]) and math.isinf(back.distances_m[4]) and back.distances_m[2] == 40.0
     assert back.sector_bearing_rad(1) == pytest.approx(math.radians(2.5))
@@ -143,7 +144,8 @@ def test_traffic_round_trip() -> None:
     back = TrafficReport.from_message(m)
     assert back.callsign == "RUAV2" and back.icao_address == 0xC0FFEE
     assert back.velocity_ne_m_s == pytest.approx((0.0, -5.0), abs=1e-9)
-    assert back.flags & mavlink.ADSB_FLAGS_VALID_VELOCITY
+    assert back.velocity_valid and back.coords_valid and back.altitude_valid and back.heading_valid
+    assert m.flags & mavlink.ADSB_FLAGS_VALID_VELOCITY and m.flags & mavlink.ADSB_FLAGS_VALID_CALLSIGN
 
 
 def test_decode_dispatches_by_type() -> None:

@@ -25,10 +25,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from pymavlink.dialects.v20 import common as mavlink
 
-from fcc.mission.items import MissionItem
-from hil_bridge.contract import ObstacleScan, TrafficReport
+from fcc.mission.items import FenceCircle, MissionItem, fence_exclusions
+from hil_bridge.contract import ObstacleScan, ScanFrame, TrafficReport
 from hil_bridge.geo import GeoPoint, LocalFrame
 
 NE = tuple[float, float]
@@ -217,43 +216,30 @@ def fuse(
 
 # --- KNOWN: the fence -----------------------------------------------------------------------------------------
 
-FENCE_CIRCLE_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
-FENCE_POLYGON_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
-
-
 def obstacles_from_fence(items: Iterable[MissionItem], frame: LocalFrame, polygons: bool = True) -> ObstacleSet:
     """The fence's exclusion zones as KNOWN obstacles (ids = the item's seq, of the first vertex for a polygon).
 
-    Circle exclusions (MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, param1 radius m, x/y lat/lon degE7) as they are.
-    Polygon exclusions are approximated by the circle around their vertices' centroid through the farthest vertex
-    (conservative: it covers the polygon, and more for a long thin one); ``polygons=False`` ignores them.
-    Inclusion zones bound the flight area, they are not obstacles: not here.
+    Circle exclusions as they are (decoded by ``fence_exclusions``, which knows the MAV_CMDs). Polygon exclusions
+    are approximated by the circle around their vertices' centroid through the farthest vertex (conservative: it
+    covers the polygon, and more for a long thin one); ``polygons=False`` ignores them. Inclusion zones bound the
+    flight area, they are not obstacles: not here.
     """
     alt = frame.home.alt_msl_m
     centers: list[NE] = []
     radii: list[float] = []
     ids: list[int] = []
-    items = list(items)
-    i = 0
-    while i < len(items):
-        it = items[i]
-        if it.command == FENCE_CIRCLE_EXCLUSION and math.isfinite(it.param1) and it.param1 > 0.0:
-            n, e, _ = frame.to_ned(GeoPoint(it.lat_deg, it.lon_deg, alt))
+    for zone in fence_exclusions(items):
+        if isinstance(zone, FenceCircle):
+            n, e, _ = frame.to_ned(GeoPoint(zone.lat_deg, zone.lon_deg, alt))
             centers.append((n, e))
-            radii.append(float(it.param1))
-            ids.append(it.seq)
-        elif it.command == FENCE_POLYGON_EXCLUSION:
-            count = int(it.param1) if math.isfinite(it.param1) and it.param1 >= 3 else 1
-            run = [v for v in items[i : i + count] if v.command == FENCE_POLYGON_EXCLUSION]
-            if polygons and len(run) >= 3:
-                pts = np.array([frame.to_ned(GeoPoint(v.lat_deg, v.lon_deg, alt))[:2] for v in run])
-                c = pts.mean(axis=0)
-                centers.append((float(c[0]), float(c[1])))
-                radii.append(float(np.max(np.hypot(*(pts - c).T))))
-                ids.append(it.seq)
-            i += max(len(run), 1)
-            continue
-        i += 1
+            radii.append(zone.radius_m)
+            ids.append(zone.seq)
+        elif polygons:
+            pts = np.array([frame.to_ned(GeoPoint(lat, lon, alt))[:2] for lat, lon in zone.vertices_lat_lon_deg])
+            c = pts.mean(axis=0)
+            centers.append((float(c[0]), float(c[1])))
+            radii.append(float(np.max(np.hypot(*(pts - c).T))))
+            ids.append(zone.seq)
     return ObstacleSet.build(np.array(centers, dtype=float).reshape(-1, 2), radii, source=KNOWN, ids=ids)
 
 
@@ -349,7 +335,7 @@ def cluster_scan(
     count = cnt.astype(float)
     d0 = np.minimum.reduceat(dm, first)
     half = 0.5 * (count - 1.0) * inc  # angle from the middle bearing to an end sector
-    body = scan.frame == mavlink.MAV_FRAME_BODY_FRD
+    body = scan.frame is ScanFrame.BODY
     a_m = _sector_angles(n, scan.angle_offset_deg, scan.increment_deg)[members] + (yaw_rad if body else 0.0)
     xy = dm * np.vstack((np.cos(a_m), np.sin(a_m)))  # (2, M) the hits, NE, relative to the vehicle
     end_gap = xy[:, last] - xy[:, first]
@@ -492,11 +478,6 @@ class ScanTracker:
 
 # --- TRAFFIC: ADS-B -------------------------------------------------------------------------------------------
 
-_ADSB_COORDS = mavlink.ADSB_FLAGS_VALID_COORDS
-_ADSB_MOTION = mavlink.ADSB_FLAGS_VALID_HEADING | mavlink.ADSB_FLAGS_VALID_VELOCITY
-_ADSB_ALT = mavlink.ADSB_FLAGS_VALID_ALTITUDE
-
-
 class TrafficTable:
     """TRAFFIC obstacles: the latest ADS-B report per ICAO address, extrapolated by its velocity.
 
@@ -532,11 +513,11 @@ class TrafficTable:
         return len(self._row)
 
     def update(self, report: TrafficReport, frame: LocalFrame, time_usec: int) -> None:
-        if report.icao_address == self.own_icao or not report.flags & _ADSB_COORDS:
+        if report.icao_address == self.own_icao or not report.coords_valid:
             return
         n, e, _ = frame.to_ned(GeoPoint(report.lat_deg, report.lon_deg, frame.home.alt_msl_m))
-        vel = report.velocity_ne_m_s if report.flags & _ADSB_MOTION == _ADSB_MOTION else (0.0, 0.0)
-        alt = report.altitude_msl_m if report.flags & _ADSB_ALT else math.nan
+        vel = report.velocity_ne_m_s if report.heading_valid and report.velocity_valid else (0.0, 0.0)
+        alt = report.altitude_msl_m if report.altitude_valid else math.nan
         # tslc: seconds since the target was last heard by the receiver; the position is that old
         seen = int(time_usec) - int(max(report.time_since_last_contact_s, 0) * 1_000_000)
         row = self._row.get(report.icao_address)

@@ -25,7 +25,7 @@ os.environ.setdefault("MAVLINK20", "1")  # before mavutil is imported: speak MAV
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from fcc.commander import FlightMode  # noqa: E402
+from fcc.commander import CommandResult, FlightMode, Severity  # noqa: E402
 from fcc.core import FlightComputer  # noqa: E402
 from fcc.gcs_link import telemetry  # noqa: E402
 from fcc.gcs_link.mission_protocol import MissionProtocol, Partner, Plan  # noqa: E402
@@ -46,6 +46,17 @@ CAPABILITIES = (
 RETRANSMISSION_WINDOW_S = 3.0  # a COMMAND_LONG with confirmation > 0 this soon after the same one is a repeat
 MAX_DATAGRAMS_PER_POLL = 1000  # bounded: a flood must not starve the control loop
 TLOG_FLUSH_EVERY_S = 1.0
+MAV_RESULT_OF = {
+    CommandResult.ACCEPTED: M.MAV_RESULT_ACCEPTED,
+    CommandResult.DENIED: M.MAV_RESULT_DENIED,
+    CommandResult.TEMPORARILY_REJECTED: M.MAV_RESULT_TEMPORARILY_REJECTED,
+}
+MAV_SEVERITY_OF = {
+    Severity.EMERGENCY: M.MAV_SEVERITY_EMERGENCY,
+    Severity.CRITICAL: M.MAV_SEVERITY_CRITICAL,
+    Severity.WARNING: M.MAV_SEVERITY_WARNING,
+    Severity.INFO: M.MAV_SEVERITY_INFO,
+}
 
 
 class TlogWriter:
@@ -196,7 +207,7 @@ class GcsServer:
                 self._send_to(reply.to.link, reply.message)
             return
         if kind == "MISSION_SET_CURRENT":
-            if self.fc.commander.set_current(m.seq) == M.MAV_RESULT_ACCEPTED:
+            if self.fc.commander.set_current(m.seq) is CommandResult.ACCEPTED:
                 self._send_to(link, telemetry.mission_current(self.fc))
             return
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
@@ -234,6 +245,11 @@ class GcsServer:
         self._send_to(link, ack)
 
     def _execute(self, link: int, command: int, p: tuple, is_int: bool, frame: int) -> int:
+        """The MAV_RESULT of one command: the endpoint's own, or the commander's result mapped."""
+        result = self._dispatch(link, command, p, is_int, frame)
+        return MAV_RESULT_OF[result] if isinstance(result, CommandResult) else result
+
+    def _dispatch(self, link: int, command: int, p: tuple, is_int: bool, frame: int) -> CommandResult | int:
         fc, cmd = self.fc, self.fc.commander
         if command == M.MAV_CMD_COMPONENT_ARM_DISARM:
             if p[0] == 1.0:
@@ -274,7 +290,7 @@ class GcsServer:
             return self._request_message(link, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
         return M.MAV_RESULT_UNSUPPORTED
 
-    def _reposition(self, p: tuple, is_int: bool) -> int:
+    def _reposition(self, p: tuple, is_int: bool) -> CommandResult | int:
         frame = self.fc.estimator.frame
         if frame is None:
             return M.MAV_RESULT_TEMPORARILY_REJECTED
@@ -387,7 +403,7 @@ class GcsServer:
                     self._send_to(i, msg)
         while fc.commander.events:
             ev = fc.commander.events.popleft()
-            self._statustext(ev.text, ev.severity)
+            self._statustext(ev.text, MAV_SEVERITY_OF[ev.severity])
         while fc.commander.reached:
             self._broadcast(M.MAVLink_mission_item_reached_message(fc.commander.reached.popleft()))
         for reply in self.missions.tick(now):

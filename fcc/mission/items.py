@@ -8,6 +8,7 @@ with: the spec's codes, e.g. MAV_MISSION_INVALID_PARAM5_X for a latitude out of 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -46,6 +47,8 @@ POLYGON_VERTICES = frozenset({
     mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
 })
 RALLY_COMMANDS = frozenset({mavlink.MAV_CMD_NAV_RALLY_POINT})
+FENCE_CIRCLE_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
+FENCE_POLYGON_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
 SUPPORTED = {MISSION: NAV_COMMANDS | DO_COMMANDS, FENCE: FENCE_COMMANDS, RALLY: RALLY_COMMANDS}
 # Commands without a position: their x, y, z are not checked.
 POSITIONLESS = frozenset({mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_CMD_DO_JUMP,
@@ -148,3 +151,49 @@ def validate_plan(items: tuple[MissionItem, ...]) -> tuple[int, int]:
         else:
             i += 1
     return mavlink.MAV_MISSION_ACCEPTED, -1
+
+
+# --- the fence's exclusion zones, decoded from their MAV_CMDs for the obstacle picture ------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class FenceCircle:
+    """An exclusion circle (MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION: param1 the radius, x/y the centre)."""
+
+    seq: int
+    lat_deg: float
+    lon_deg: float
+    radius_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class FencePolygon:
+    """An exclusion polygon (a run of MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION); ``seq`` of its first vertex."""
+
+    seq: int
+    vertices_lat_lon_deg: tuple[tuple[float, float], ...]
+
+
+FenceExclusion = FenceCircle | FencePolygon
+
+
+def fence_exclusions(items: Iterable[MissionItem]) -> tuple[FenceExclusion, ...]:
+    """The fence's exclusion zones in plan order: circles with a positive finite radius, polygons of three or more
+    vertices (a run as long as its first vertex's param1 says, else one item). Inclusion zones bound the flight
+    area and are not returned; neither is anything else."""
+    items = list(items)
+    out: list[FenceExclusion] = []
+    i = 0
+    while i < len(items):
+        it = items[i]
+        if it.command == FENCE_CIRCLE_EXCLUSION and math.isfinite(it.param1) and it.param1 > 0.0:
+            out.append(FenceCircle(it.seq, it.lat_deg, it.lon_deg, float(it.param1)))
+        elif it.command == FENCE_POLYGON_EXCLUSION:
+            count = int(it.param1) if math.isfinite(it.param1) and it.param1 >= 3 else 1
+            run = [v for v in items[i : i + count] if v.command == FENCE_POLYGON_EXCLUSION]
+            if len(run) >= 3:
+                out.append(FencePolygon(it.seq, tuple((v.lat_deg, v.lon_deg) for v in run)))
+            i += max(len(run), 1)
+            continue
+        i += 1
+    return tuple(out)

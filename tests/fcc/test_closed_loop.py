@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from fcc.commander import FlightMode
+from fcc.commander import CommandResult, FlightMode
 from plant.scenario import default_scenario
 from tests.flight_harness import InProcessFlight, cross_track_m, wrap_deg
 
@@ -27,7 +27,7 @@ def square_flight() -> InProcessFlight:
     fc = f.fcs[1]
     f.arm_when_ready(1)
     fc.commander.set_mission(square_mission(f))
-    assert fc.commander.start_mission() == mavlink.MAV_RESULT_ACCEPTED
+    assert fc.commander.start_mission() is CommandResult.ACCEPTED
     landed = f.run_until(lambda: not fc.commander.armed, timeout_s=150.0)
     assert landed, f"still {fc.mode.name} after 150 s: {[e.text for e in fc.commander.events]}"
     return f
@@ -37,7 +37,7 @@ def test_take_off_to_10_m_and_hold_for_30_s() -> None:
     f = InProcessFlight(default_scenario(1), seed=3)
     fc = f.fcs[1]
     f.arm_when_ready(1)
-    assert fc.commander.takeoff(10.0) == mavlink.MAV_RESULT_ACCEPTED
+    assert fc.commander.takeoff(10.0) is CommandResult.ACCEPTED
     assert f.run_until(lambda: fc.mode == FlightMode.HOLD, timeout_s=30.0), "take-off never completed"
     f.run_for(3.0)  # settle after the climb
     start = len(f.records[1].t_s)
@@ -50,7 +50,7 @@ def test_take_off_to_10_m_and_hold_for_30_s() -> None:
     assert drift.max() < 2.0, "position hold keeps it near the take-off point (GPS error wanders ~0.4 m)"
     assert fc.commander.armed and fc.mode == FlightMode.HOLD
     assert not fc.nav.on_ground, "a steady hover is still, but not landed"
-    assert fc.commander.disarm() == mavlink.MAV_RESULT_DENIED, "no disarm in flight without force"
+    assert fc.commander.disarm() is CommandResult.DENIED, "no disarm in flight without force"
     assert fc.commander.armed
 
 

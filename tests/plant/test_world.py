@@ -6,9 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from pymavlink.dialects.v20 import common as mavlink
 
-from hil_bridge.contract import OBSTACLE_SECTORS, ObstacleScan
+from hil_bridge.contract import OBSTACLE_SECTORS, ObstacleScan, ScanFrame
 from hil_bridge.geo import GeoPoint, LocalFrame
 from plant.scenario import parse_scenario
 from plant.world import OBSTACLE_ICAO_BASE, VEHICLE_ICAO_BASE, ClearanceMonitor, World
@@ -97,7 +96,7 @@ def test_multi_segment_path_and_closed_loop() -> None:
 def test_scan_is_72_sectors_in_the_body_frame_with_the_declared_range() -> None:
     s = scan(world(static(20.0, 0.0, 2.0)), [[0.0, 0.0]])
     assert len(s.distances_m) == OBSTACLE_SECTORS and s.increment_deg == 5.0 and s.time_usec == 123
-    assert s.frame == 12  # MAV_FRAME_BODY_FRD
+    assert s.frame is ScanFrame.BODY and s.to_message().frame == 12  # MAV_FRAME_BODY_FRD
     assert s.max_distance_m == 40.0
     assert ObstacleScan.from_message(s.to_message()).distances_m[0] == pytest.approx(18.0)
 
@@ -192,10 +191,10 @@ def test_traffic_from_horizontal_positions_has_no_valid_altitude() -> None:
     w = world(moving("[[100.0, 0.0], [100.0, 50.0]]", 5.0, 1.0, "transponder = true"), vehicles=2)
     pos = np.array([[0.0, 0.0], [20.0, 30.0]])
     r2, ob = w.traffic_for(0, 0.0, pos, np.array([[0.0, 0.0], [0.0, 5.0]]), FRAME)
-    assert r2.callsign == "RUAV2" and not r2.flags & mavlink.ADSB_FLAGS_VALID_ALTITUDE
-    assert r2.flags & mavlink.ADSB_FLAGS_VALID_COORDS and r2.course_rad == pytest.approx(math.pi / 2)
+    assert r2.callsign == "RUAV2" and not r2.altitude_valid
+    assert r2.coords_valid and r2.course_rad == pytest.approx(math.pi / 2)
     assert FRAME.to_ned(GeoPoint(r2.lat_deg, r2.lon_deg, r2.altitude_msl_m))[:2] == pytest.approx((20.0, 30.0))
-    assert ob.flags & mavlink.ADSB_FLAGS_VALID_ALTITUDE  # a mover's altitude is known from the scenario
+    assert ob.altitude_valid  # a mover's altitude is known from the scenario
 
 
 # --- clearance and collisions ----------------------------------------------------------------------------------
