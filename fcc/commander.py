@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, replace
-from enum import Enum, IntEnum
+from enum import Enum
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -35,18 +35,10 @@ from fcc.mission import MissionItem, MissionSequencer
 from fcc.mission.items import NAV_COMMANDS, RELATIVE_ALT_FRAMES
 from fcc.nav_state import NavState
 from hil_bridge.geo import GeoPoint, LocalFrame
+from hil_bridge.mavlink_policy import FlightMode  # the modes' table, shared with the gcs library
 
 NE = tuple[float, float]
 CORNER_MIN_SPEED_M_S = 1.0
-
-
-class FlightMode(IntEnum):
-    STANDBY = 1
-    TAKEOFF = 2
-    MISSION = 3
-    HOLD = 4
-    RTL = 5
-    LAND = 6
 
 
 @dataclass(frozen=True, slots=True)

@@ -27,7 +27,7 @@ from gcs.files import Plan, PlannedHome, read_plan_file, write_plan_file
 from gcs.items import MissionItem, MissionType
 from gcs.link import DEFAULT_URL, Link, connect
 from gcs.telemetry import VehicleState
-from gcs.vehicle import Vehicle
+from gcs.vehicle import Vehicle, wait_vehicle
 
 M = mavlink
 PROG = "ruav-gcs"
@@ -301,7 +301,7 @@ STATUS_WAIT_S = 0.5
 
 def cmd_status(link: Link, args: argparse.Namespace) -> int:
     if args.sysid is not None:
-        vehicles = [link.wait_vehicle(args.sysid, args.wait_s)]
+        vehicles = [wait_vehicle(link, args.sysid, args.wait_s)]
     else:
         end = time.monotonic() + args.wait_s
         while not link.vehicles():
@@ -361,7 +361,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "status":
             return cmd_status(link, args)
-        v = link.wait_vehicle(args.sysid, args.wait_s)
+        v = wait_vehicle(link, args.sysid, args.wait_s)
         handler = {"upload": cmd_upload, "download": cmd_download, "clear": cmd_clear, "fly": cmd_fly}
         return handler[args.command](v, args)
     except GcsError as exc:

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mavlink
 
 from gcs.errors import CommandTimeoutError, enum_name
+from gcs.items import Target
 from gcs.link import Link
-from gcs.mission import Target
 
 M = mavlink
 COMMAND_TIMEOUT_S = 1.5

@@ -18,6 +18,8 @@ from enum import IntEnum
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from hil_bridge import mavlink_policy
+
 M = mavlink
 
 
@@ -30,14 +32,16 @@ class MissionType(IntEnum):
     ALL = M.MAV_MISSION_TYPE_ALL
 
 
-GLOBAL_FRAMES = frozenset({
-    M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_INT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    M.MAV_FRAME_GLOBAL_TERRAIN_ALT, M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-})  # fmt: skip
-LOCAL_FRAMES = frozenset({
-    M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_LOCAL_ENU, M.MAV_FRAME_LOCAL_OFFSET_NED, M.MAV_FRAME_BODY_NED,
-    M.MAV_FRAME_BODY_OFFSET_NED, M.MAV_FRAME_BODY_FRD, M.MAV_FRAME_LOCAL_FRD, M.MAV_FRAME_LOCAL_FLU,
-})  # fmt: skip
+@dataclass(frozen=True, slots=True)
+class Target:
+    """Whom a request is for: a vehicle's system and component ids."""
+
+    sysid: int
+    compid: int = M.MAV_COMP_ID_AUTOPILOT1
+
+
+GLOBAL_FRAMES = mavlink_policy.GLOBAL_FRAMES  # the shared table: terrain frames included (a vehicle may refuse them)
+LOCAL_FRAMES = mavlink_policy.LOCAL_FRAMES
 REL_ALT_INT = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
 FENCE_FRAME = M.MAV_FRAME_GLOBAL_INT
 RALLY_FRAME = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT

@@ -23,17 +23,14 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from pymavlink import mavutil  # the gcs package has set MAVLINK20 before this import
+from pymavlink import mavutil  # the gcs package has imported the MAVLink policy (MAVLink 2) before this
 from pymavlink.dialects.v20 import common as mavlink
 
-from gcs.errors import LinkError, NoVehicleError
-from gcs.signing import UNSIGNED_ALLOWED, load_key
+from gcs.errors import LinkError
+from gcs.signing import load_key
 from gcs.telemetry import TelemetryWatcher, VehicleState
-
-if TYPE_CHECKING:
-    from gcs.vehicle import Vehicle
+from hil_bridge import mavlink_policy
 
 M = mavlink
 DEFAULT_URL = "udpin:127.0.0.1:14550"  # where an FCC (and PX4/ArduPilot SITL) sends by default
@@ -112,15 +109,14 @@ class Link:
         self.source_component = source_component
         device, url_baud = _split_serial(url)
         try:
-            self.conn = mavutil.mavlink_connection(device, baud=url_baud or baud, source_system=source_system,
-                                                   source_component=source_component, dialect="common",
-                                                   autoreconnect=True)  # fmt: skip
+            self.conn = mavlink_policy.mavlink_connection(device, baud=url_baud or baud, source_system=source_system,
+                                                          source_component=source_component,
+                                                          autoreconnect=True)  # fmt: skip
         except Exception as exc:  # pymavlink raises whatever its transport raises
             raise LinkError(f"cannot open {url}: {exc}") from exc
         self.conn.mav.robust_parsing = True
         if signing_key is not None:
-            self.conn.setup_signing(signing_key, sign_outgoing=True,
-                                    allow_unsigned_callback=lambda _mav, msg_id: msg_id in UNSIGNED_ALLOWED)
+            mavlink_policy.install_signing(self.conn, signing_key)
         self.stats = LinkStats()
         self.telemetry = TelemetryWatcher()
         self._subs: list[Subscription] = []
@@ -252,42 +248,6 @@ class Link:
             if state is not None:
                 out[sysid] = state
         return out
-
-    def wait_vehicles(self, sysids: Iterable[int], timeout_s: float = 10.0) -> dict[int, Vehicle]:
-        """The vehicles with these system ids, once each has sent a HEARTBEAT (NoVehicleError after timeout_s)."""
-        from gcs.vehicle import Vehicle
-
-        wanted = sorted(set(sysids))
-        deadline = time.monotonic() + timeout_s
-        with self.telemetry.changed:
-            while True:
-                have = set(self.telemetry.sysids())
-                if all(s in have for s in wanted):
-                    break
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    missing = ", ".join(str(s) for s in wanted if s not in have)
-                    raise NoVehicleError(f"no heartbeat from vehicle {missing} on {self.url} within {timeout_s:g} s")
-                self.telemetry.changed.wait(left)
-        return {s: Vehicle(self, s) for s in wanted}
-
-    def wait_vehicle(self, sysid: int | None = None, timeout_s: float = 10.0) -> Vehicle:
-        """The vehicle ``sysid``, or the only vehicle heard when ``sysid`` is None."""
-        if sysid is not None:
-            return self.wait_vehicles([sysid], timeout_s)[sysid]
-        from gcs.vehicle import Vehicle
-
-        deadline = time.monotonic() + timeout_s
-        with self.telemetry.changed:
-            while not self.telemetry.sysids():
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise NoVehicleError(f"no vehicle heard on {self.url} within {timeout_s:g} s")
-                self.telemetry.changed.wait(left)
-        heard = self.telemetry.sysids()
-        if len(heard) > 1:
-            raise NoVehicleError(f"several vehicles on {self.url} ({', '.join(map(str, heard))}): choose one")
-        return Vehicle(self, heard[0])
 
     # --- life -------------------------------------------------------------------------------------------------
     def close(self) -> None:

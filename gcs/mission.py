@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mavlink
 
 from gcs.errors import GcsError, MissionClearError, MissionDownloadError, MissionTimeoutError, MissionUploadError
-from gcs.items import MissionItem, MissionType
+from gcs.items import MissionItem, MissionType, Target
 from gcs.link import Link
 
 M = mavlink
@@ -41,12 +41,6 @@ class Timeouts:
 
 
 DEFAULT_TIMEOUTS = Timeouts()
-
-
-@dataclass(frozen=True, slots=True)
-class Target:
-    sysid: int
-    compid: int = M.MAV_COMP_ID_AUTOPILOT1
 
 
 class _Transaction:

@@ -17,11 +17,13 @@ import time
 from collections import deque
 from dataclasses import dataclass, field
 
-from pymavlink import mavutil  # the gcs package has set MAVLINK20 before this import
+from pymavlink import mavutil  # the gcs package has imported the MAVLink policy (MAVLink 2) before this
 from pymavlink.dialects.v20 import common as mavlink
 
+from hil_bridge.mavlink_policy import FlightMode
+
 M = mavlink
-RUAV_MODES = {1: "STANDBY", 2: "TAKEOFF", 3: "MISSION", 4: "HOLD", 5: "RTL", 6: "LAND"}
+RUAV_MODES = {int(mode): mode.name for mode in FlightMode}  # the FCC's modes, from the shared table
 STATUSTEXT_KEPT = 50
 REACHED_KEPT = 1024
 NOT_VEHICLES = frozenset({M.MAV_TYPE_GCS, M.MAV_TYPE_GIMBAL, M.MAV_TYPE_ADSB, M.MAV_TYPE_ONBOARD_CONTROLLER,

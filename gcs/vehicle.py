@@ -12,13 +12,47 @@ from gcs import commands, mission
 from gcs.commands import CommandAck
 from gcs.errors import CommandError, NoVehicleError, WaitTimeoutError
 from gcs.files import Plan
-from gcs.items import MissionItem, MissionType
+from gcs.items import MissionItem, MissionType, Target
 from gcs.link import Link, Subscription
-from gcs.mission import DEFAULT_TIMEOUTS, Progress, Target, Timeouts
+from gcs.mission import DEFAULT_TIMEOUTS, Progress, Timeouts
 from gcs.telemetry import VehicleState
 
 M = mavlink
 FORCE_DISARM_MAGIC = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2: disarm even in flight
+
+
+def wait_vehicles(link: Link, sysids: Iterable[int], timeout_s: float = 10.0) -> dict[int, Vehicle]:
+    """The vehicles with these system ids, once each has sent a HEARTBEAT (NoVehicleError after timeout_s)."""
+    wanted = sorted(set(sysids))
+    deadline = time.monotonic() + timeout_s
+    with link.telemetry.changed:
+        while True:
+            have = set(link.telemetry.sysids())
+            if all(s in have for s in wanted):
+                break
+            left = deadline - time.monotonic()
+            if left <= 0:
+                missing = ", ".join(str(s) for s in wanted if s not in have)
+                raise NoVehicleError(f"no heartbeat from vehicle {missing} on {link.url} within {timeout_s:g} s")
+            link.telemetry.changed.wait(left)
+    return {s: Vehicle(link, s) for s in wanted}
+
+
+def wait_vehicle(link: Link, sysid: int | None = None, timeout_s: float = 10.0) -> Vehicle:
+    """The vehicle ``sysid`` on ``link``, or the only vehicle heard when ``sysid`` is None."""
+    if sysid is not None:
+        return wait_vehicles(link, [sysid], timeout_s)[sysid]
+    deadline = time.monotonic() + timeout_s
+    with link.telemetry.changed:
+        while not link.telemetry.sysids():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise NoVehicleError(f"no vehicle heard on {link.url} within {timeout_s:g} s")
+            link.telemetry.changed.wait(left)
+    heard = link.telemetry.sysids()
+    if len(heard) > 1:
+        raise NoVehicleError(f"several vehicles on {link.url} ({', '.join(map(str, heard))}): choose one")
+    return Vehicle(link, heard[0])
 
 
 class Vehicle:

@@ -9,7 +9,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import matplotlib
+try:
+    import matplotlib
+except ImportError as exc:  # the autopilot runs without it; the figures need the sim extra
+    raise ImportError("the figures need matplotlib: pip install 'ruav-hil[sim]'") from exc
 
 matplotlib.use("Agg")  # files only: no display on a CI machine
 import matplotlib.pyplot as plt  # noqa: E402

@@ -25,10 +25,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import gcs
-from gcs import items as gi
 from hil_bridge.geo import LocalFrame
-from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario
-from ruav_sim.figures import draw
+from plant.scenario import ScenarioError, load_scenario
+from ruav_sim.plan import fence_for, mission_for
 
 SETUP_AT_S = 6.0  # simulated time at which missions are set up: the estimators have converged by then
 
@@ -48,28 +47,6 @@ class SimOptions:
     avoidance: bool = True
     quiet: bool = False
     wall_timeout_s: float = 900.0
-
-
-def mission_for(spec: VehicleSpec, frame: LocalFrame) -> list[gi.MissionItem]:
-    start = frame.to_geodetic(spec.start_ne_m[0], spec.start_ne_m[1], 0.0)
-    first_alt = spec.waypoints_ne_alt_m[0][2]
-    items = [gi.takeoff(first_alt, start.lat_deg, start.lon_deg), gi.change_speed(spec.speed_m_s)]
-    for n, e, alt in spec.waypoints_ne_alt_m:
-        p = frame.to_geodetic(n, e, 0.0)
-        items.append(gi.waypoint(p.lat_deg, p.lon_deg, alt))
-    last = frame.to_geodetic(spec.waypoints_ne_alt_m[-1][0], spec.waypoints_ne_alt_m[-1][1], 0.0)
-    items.append(gi.land(last.lat_deg, last.lon_deg))
-    return items
-
-
-def fence_for(scenario: Scenario, frame: LocalFrame) -> list[gi.MissionItem]:
-    """The obstacles on the map: the static ones marked known (the others are for the sensors to find)."""
-    out = []
-    for obs in scenario.static_obstacles:
-        if obs.known:
-            p = frame.to_geodetic(obs.center_ne_m[0], obs.center_ne_m[1], 0.0)
-            out.append(gi.fence_circle(p.lat_deg, p.lon_deg, obs.radius_m, inclusion=False))
-    return out
 
 
 class _Lines:
@@ -129,7 +106,7 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                 raise SetupError(f"ruav-plant exited: {' '.join(plant_err.lines)[-300:]}")
             vehicles = {}
             for spec in scenario.vehicles:
-                v = links[spec.sysid].wait_vehicle(spec.sysid, timeout_s=30.0)
+                v = gcs.wait_vehicle(links[spec.sysid], spec.sysid, timeout_s=30.0)
                 v.upload_mission(mission_for(spec, frame))
                 v.upload_fence(fence_for(scenario, frame))
                 ack = v.arm()
@@ -160,6 +137,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
     plant_summary = json.loads((out / "plant_summary.json").read_text())
     summary = _summary(plant_summary, complete, wall_s)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    from ruav_sim.figures import draw  # matplotlib (the sim extra) only once a run has something to draw
+
     summary["figures"] = [str(p) for p in draw(out / "truth.npz", scenario, out)]
     return summary
 
@@ -261,6 +240,11 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or Path("out") / args.scenario.stem
     opts = SimOptions(model=args.model, lockstep=args.lockstep, duration_s=args.duration_s,
                       extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance)  # fmt: skip
+    try:
+        import ruav_sim.figures  # noqa: F401 - before a minute of flying: the figures need matplotlib
+    except ImportError as exc:
+        print(f"ruav-sim: {exc}", file=sys.stderr)
+        return 2
     print(f"ruav-sim: {args.scenario} -> {out}/", flush=True)
     try:
         summary = run(args.scenario, out, opts)

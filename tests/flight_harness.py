@@ -15,12 +15,15 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from fcc.commander import CommandResult
 from fcc.core import FlightComputer
+from fcc.gcs_link.mission_protocol import item_from_int
 from fcc.mission import MissionItem
 from fcc.nav_state import euler_from_quat
+from gcs import items as gi
 from hil_bridge.contract import ActuatorCommand, GpsFix, ObstacleScan, SensorSample, TrafficReport
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario
 from plant.simulation import Simulation
+from ruav_sim.plan import fence_for, mission_for
 
 REL_INT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
 
@@ -114,27 +117,20 @@ class InProcessFlight:
         assert fc.arm() is CommandResult.ACCEPTED, list(fc.commander.events)
 
 
+def _as_stored(items: list[gi.MissionItem], sysid: int, mission_type: int) -> tuple[MissionItem, ...]:
+    """The items as the FCC stores them once uploaded: each MISSION_ITEM_INT the upload would send, decoded."""
+    return tuple(item_from_int(it.to_message(seq, sysid, 1, mission_type)) for seq, it in enumerate(items))
+
+
 def scenario_mission(f: InProcessFlight, sysid: int) -> tuple[MissionItem, ...]:
-    """What ruav-sim uploads: take-off at the start, the speed, the waypoints, a landing at the last one."""
+    """What ruav-sim uploads (ruav_sim.plan): take-off at the start, the speed, the waypoints, a landing."""
     spec = f.sim.scenario.vehicles[f.sim.scenario.vehicle_index(sysid)]
-    n0, e0 = spec.start_ne_m
-    items = [f.waypoint(0, n0, e0, spec.waypoints_ne_alt_m[0][2], mavlink.MAV_CMD_NAV_TAKEOFF),
-             MissionItem(1, mavlink.MAV_FRAME_MISSION, mavlink.MAV_CMD_DO_CHANGE_SPEED, 1.0, spec.speed_m_s, -1.0)]
-    items += [f.waypoint(len(items) + i, n, e, alt) for i, (n, e, alt) in enumerate(spec.waypoints_ne_alt_m)]
-    n1, e1, _ = spec.waypoints_ne_alt_m[-1]
-    items.append(f.waypoint(len(items), n1, e1, 0.0, mavlink.MAV_CMD_NAV_LAND))
-    return tuple(items)
+    return _as_stored(mission_for(spec, f.frame), sysid, mavlink.MAV_MISSION_TYPE_MISSION)
 
 
-def scenario_fence(f: InProcessFlight) -> tuple[MissionItem, ...]:
-    out = []
-    for obs in f.sim.scenario.static_obstacles:
-        if obs.known:
-            geo = f.frame.to_geodetic(obs.center_ne_m[0], obs.center_ne_m[1], 0.0)
-            out.append(MissionItem(len(out), mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
-                                   obs.radius_m, x=round(geo.lat_deg * 1e7), y=round(geo.lon_deg * 1e7),
-                                   mission_type=mavlink.MAV_MISSION_TYPE_FENCE))  # fmt: skip
-    return tuple(out)
+def scenario_fence(f: InProcessFlight, sysid: int = 1) -> tuple[MissionItem, ...]:
+    """The known obstacles as ruav-sim uploads them (ruav_sim.plan)."""
+    return _as_stored(fence_for(f.sim.scenario, f.frame), sysid, mavlink.MAV_MISSION_TYPE_FENCE)
 
 
 def fly_scenario(scenario: Scenario, avoidance: bool = True, timeout_s: float = 400.0,
@@ -150,7 +146,7 @@ def fly_scenario(scenario: Scenario, avoidance: bool = True, timeout_s: float = 
     f.run_until(lambda: f.sim.time_s >= start_at_s, start_at_s)
     for sysid, fc in f.fcs.items():
         fc.commander.set_mission(scenario_mission(f, sysid))
-        fc.set_fence(scenario_fence(f))
+        fc.set_fence(scenario_fence(f, sysid))
         assert fc.commander.start_mission() is CommandResult.ACCEPTED
     f.run_until(lambda: all(not fc.commander.armed for fc in f.fcs.values()), timeout_s)
     return f

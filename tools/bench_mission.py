@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
             for name, url in transports:
                 link = gcs.connect(url)
                 links.append(link)
-                v = link.wait_vehicle(1, timeout_s=30)
+                v = gcs.wait_vehicle(link, 1, timeout_s=30)
                 for n, up, down, rtt in bench(v, args.counts, args.repeats):
                     rows.append((name, n, up, down, rtt))
                 v.clear()

@@ -14,25 +14,24 @@ rejected for its signature is counted apart from other bad data; both sums go ou
 from __future__ import annotations
 
 import math
-import os
 import struct
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-os.environ.setdefault("MAVLINK20", "1")  # before mavutil is imported: speak MAVLink 2
-from pymavlink import mavutil  # noqa: E402
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
 
-from fcc.commander import CommandResult, FlightMode, Severity  # noqa: E402
-from fcc.core import FlightComputer  # noqa: E402
-from fcc.gcs_link import telemetry  # noqa: E402
-from fcc.gcs_link.mission_protocol import MissionProtocol, Partner, Plan  # noqa: E402
-from fcc.gcs_link.signing import LinkSigning  # noqa: E402
-from fcc.mission.items import FENCE, MISSION, RALLY  # noqa: E402
-from fcc.params import ParamError  # noqa: E402
-from hil_bridge.geo import GeoPoint  # noqa: E402
+from fcc.commander import CommandResult, FlightMode, Severity
+from fcc.core import FlightComputer
+from fcc.gcs_link import telemetry
+from fcc.gcs_link.mission_protocol import MissionProtocol, Partner, Plan
+from fcc.gcs_link.signing import LinkSigning
+from fcc.mission.items import FENCE, MISSION, RALLY
+from fcc.params import ParamError
+from hil_bridge import mavlink_policy  # MAVLink 2, the dialect
+from hil_bridge.geo import GeoPoint
 
 M = mavlink
 COMPONENT_ID = M.MAV_COMP_ID_AUTOPILOT1
@@ -130,8 +129,8 @@ class GcsServer:
         if not url.startswith(("udp", "tcp")) and ":" in url.rsplit("/", 1)[-1]:
             device, _, b = url.rpartition(":")
             baud = int(b)
-        conn = mavutil.mavlink_connection(device, baud=baud, source_system=self.sysid,
-                                          source_component=COMPONENT_ID, dialect="common", autoreconnect=True)
+        conn = mavlink_policy.mavlink_connection(device, baud=baud, source_system=self.sysid,
+                                                 source_component=COMPONENT_ID, autoreconnect=True)
         conn.mav.robust_parsing = True
         return conn
 

@@ -11,85 +11,22 @@ two things are added here:
   to ``KEYFILE.timestamps`` (JSON) at most once a second while they change and on close, and read back at start;
   all links share one table of streams, so a message accepted on one link cannot be replayed on another.
   What is not yet written when the process dies (at most the last second) stays replayable once.
-* **Signature before timestamp.** pymavlink 2.4.50's ``check_signature`` records a stream's timestamp before it
-  checks the signature, so one forged frame with a far-future timestamp would lock the real GCS out; the check
-  installed here verifies the signature first and only then advances the stream.
-
-Key file: 32 raw bytes, or 64 hexadecimal digits, or a passphrase (any other text; the key is its SHA-256, as
-MAVProxy's ``signing setup PASSPHRASE`` derives it), so the same passphrase works in MAVProxy and ``ruav-gcs``.
+* **Signature before timestamp**, the key file's forms and what is accepted unsigned are the shared policy's
+  (``hil_bridge.mavlink_policy``, which the gcs library uses too).
 """
 
 from __future__ import annotations
 
-import contextlib
-import hashlib
 import json
 import os
-import struct
-import time
 from pathlib import Path
-from types import MethodType
 from typing import Any
 
-from pymavlink.dialects.v20 import common as mavlink
+from hil_bridge.mavlink_policy import SigningKeyError, install_signing, load_key, timestamp_now
 
-UNSIGNED_ALLOWED = frozenset({mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_RADIO_STATUS})
-SIGNING_EPOCH_UNIX_S = 1420070400  # 2015-01-01T00:00:00Z; timestamps count 10 us units from here
-TICKS_PER_S = 100_000
+__all__ = ["LinkSigning", "SigningKeyError", "load_key", "state_path_for"]
+
 SAVE_EVERY_S = 1.0
-NEW_STREAM_WINDOW_TICKS = 6000 * 1000  # pymavlink's: a new stream may start at most a minute behind our clock
-
-
-class SigningKeyError(ValueError):
-    """A key file that cannot be read or holds no usable key; the message is one line that names it."""
-
-
-def load_key(path: Path) -> bytes:
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise SigningKeyError(f"{path}: cannot read the signing key ({exc.strerror or exc})") from exc
-    if len(raw) == 32:
-        return raw
-    text = raw.decode("utf-8", "replace").strip()
-    if not text:
-        raise SigningKeyError(f"{path}: the signing key file is empty")
-    if len(text) == 64:
-        with contextlib.suppress(ValueError):
-            return bytes.fromhex(text)
-    return hashlib.sha256(text.encode("utf-8")).digest()
-
-
-def timestamp_now() -> int:
-    """The signing clock: 10 us units since 2015-01-01, from the wall clock."""
-    return int((max(time.time(), SIGNING_EPOCH_UNIX_S) - SIGNING_EPOCH_UNIX_S) * TICKS_PER_S)
-
-
-def _allow_unsigned(_mav: Any, msg_id: int) -> bool:
-    return msg_id in UNSIGNED_ALLOWED
-
-
-def _check_signature(self: Any, msgbuf: bytearray, src_system: int, src_component: int) -> bool:
-    """pymavlink's check, with the signature verified before the stream's timestamp may move."""
-    signing = self.signing
-    h = hashlib.new("sha256")
-    h.update(signing.secret_key)
-    h.update(msgbuf[:-6])
-    if h.digest()[:6] != bytes(msgbuf[-6:]):
-        return False
-    link_id = msgbuf[-13]
-    tlow, thigh = struct.unpack("<IH", bytes(msgbuf[-12:-6]))
-    stamp = tlow + (thigh << 32)
-    key = (link_id, src_system, src_component)
-    last = signing.stream_timestamps.get(key)
-    if last is not None:
-        if stamp <= last:
-            return False  # a replay, or a stream that went back in time
-    elif stamp + NEW_STREAM_WINDOW_TICKS < signing.timestamp:
-        return False  # a new stream that starts too far in the past
-    signing.stream_timestamps[key] = stamp
-    signing.timestamp = max(signing.timestamp, stamp)
-    return True
 
 
 class LinkSigning:
@@ -126,10 +63,7 @@ class LinkSigning:
     def attach(self, conn: Any, link_id: int) -> None:
         """Sign what ``conn`` sends; drop what arrives unsigned or badly signed (bar UNSIGNED_ALLOWED)."""
         initial = max(timestamp_now(), self.outgoing + 1)
-        conn.setup_signing(self.key, sign_outgoing=True, allow_unsigned_callback=_allow_unsigned,
-                           initial_timestamp=initial, link_id=link_id & 0xFF)  # fmt: skip
-        conn.mav.signing.stream_timestamps = self.streams  # one table for all links
-        conn.mav.check_signature = MethodType(_check_signature, conn.mav)
+        install_signing(conn, self.key, link_id=link_id, initial_timestamp=initial, streams=self.streams)  # one table
 
     def maybe_save(self, conns: list[Any], now_s: float) -> None:
         if now_s - self._last_save_s >= SAVE_EVERY_S:

@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from fcc.control.loops import wrap_pi  # the one angle wrap, [-pi, pi]
+
 NE = tuple[float, float]
 
 
@@ -49,10 +51,6 @@ class GuidanceOutput:
 def future_position(position_ne_m: NE, velocity_ne_m_s: NE, lookahead_s: float) -> NE:
     """Eq. 12-13: P_f = P_c + V_c T."""
     return (position_ne_m[0] + velocity_ne_m_s[0] * lookahead_s, position_ne_m[1] + velocity_ne_m_s[1] * lookahead_s)
-
-
-def wrap_pi(angle_rad: float) -> float:
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def leg_guidance(

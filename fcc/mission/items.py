@@ -13,18 +13,16 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from hil_bridge.mavlink_policy import GLOBAL_FRAMES, TERRAIN_FRAMES
+from hil_bridge.mavlink_policy import RELATIVE_ALT_FRAMES as RELATIVE_ALT_FRAMES  # re-exported for the commander
+
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
 FENCE = mavlink.MAV_MISSION_TYPE_FENCE
 RALLY = mavlink.MAV_MISSION_TYPE_RALLY
 
-GLOBAL_FRAMES = frozenset({
-    mavlink.MAV_FRAME_GLOBAL,
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    mavlink.MAV_FRAME_GLOBAL_INT,
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-})
-# Frames whose z is relative to home rather than above mean sea level.
-RELATIVE_ALT_FRAMES = frozenset({mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT})
+# The frames flown: every global frame of the shared table but those above terrain (the FCC has no terrain model,
+# so a terrain-relative item is refused with MAV_MISSION_UNSUPPORTED_FRAME).
+FLOWN_FRAMES = GLOBAL_FRAMES - TERRAIN_FRAMES
 
 NAV_COMMANDS = frozenset({
     mavlink.MAV_CMD_NAV_WAYPOINT,
@@ -92,7 +90,7 @@ def validate_item(item: MissionItem, count: int) -> int:
     """The MAV_MISSION_RESULT for one item of a plan of ``count`` items (MAV_MISSION_ACCEPTED when good)."""
     if item.command not in SUPPORTED.get(item.mission_type, frozenset()):
         return mavlink.MAV_MISSION_UNSUPPORTED
-    if item.command not in POSITIONLESS and item.frame not in GLOBAL_FRAMES:
+    if item.command not in POSITIONLESS and item.frame not in FLOWN_FRAMES:
         return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
     params = (item.param1, item.param2, item.param3, item.param4)
     for i, value in enumerate(params):

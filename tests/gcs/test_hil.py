@@ -81,7 +81,7 @@ def bench(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Bench]:
                 f"udpin:{LOOPBACK}:{udpin}", "--gcs", f"udpout:{LOOPBACK}:{cli}", "--tlog", str(tlog))  # fmt: skip
     link = gcs.connect(f"udpin:{LOOPBACK}:{lib}")
     try:
-        v = link.wait_vehicle(1, timeout_s=20)
+        v = gcs.wait_vehicle(link, 1, timeout_s=20)
         yield Bench(d, plant, fcc, link, v, udpin, cli, tlog)
     finally:
         link.close()
@@ -304,11 +304,11 @@ def test_a_signed_fcc_ignores_unsigned_traffic_and_keeps_replays_out_after_a_res
     signed = gcs.connect(f"udpin:{LOOPBACK}:{gport}", signing_key=key)
     unsigned = gcs.connect(f"udpin:{LOOPBACK}:{uport}")
     try:
-        v = signed.wait_vehicle(1, timeout_s=20)
+        v = gcs.wait_vehicle(signed, 1, timeout_s=20)
         v.upload(small_flight_plan().mission)
         v.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
         recorded = [d for d in relay.to_vehicle if msg_id_of(d) == M.MAVLINK_MSG_ID_COMMAND_LONG][-1]
-        vu = unsigned.wait_vehicle(1, timeout_s=10)  # heartbeats pass unsigned
+        vu = gcs.wait_vehicle(unsigned, 1, timeout_s=10)  # heartbeats pass unsigned
         with pytest.raises(gcs.CommandTimeoutError):
             vu.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout_s=0.3, retries=2)
         vu.timeouts = gcs.Timeouts(timeout_s=0.3, item_timeout_s=0.1, retries=1)

@@ -36,7 +36,7 @@ def stored(veh: InProcessVehicle, mtype: int) -> tuple[gcs.MissionItem, ...]:
 def pair() -> Iterator[tuple[InProcessVehicle, gcs.Link, gcs.Vehicle]]:
     port = free_udp_port()
     with InProcessVehicle([f"udpout:{LOOPBACK}:{port}"]) as veh, gcs.connect(f"udpin:{LOOPBACK}:{port}") as link:
-        yield veh, link, link.wait_vehicle(1, timeout_s=5)
+        yield veh, link, gcs.wait_vehicle(link, 1, timeout_s=5)
 
 
 def test_upload_download_and_clear_each_plan_type(pair) -> None:
@@ -99,7 +99,7 @@ def test_a_second_gcs_is_denied_while_the_first_uploads() -> None:
     pa, pb = free_udp_port(), free_udp_port()
     with InProcessVehicle([f"udpout:{LOOPBACK}:{pa}", f"udpout:{LOOPBACK}:{pb}"]) as veh, \
             gcs.connect(f"udpin:{LOOPBACK}:{pa}") as a, gcs.connect(f"udpin:{LOOPBACK}:{pb}", source_system=250) as b:
-        va, vb = a.wait_vehicle(1, timeout_s=5), b.wait_vehicle(1, timeout_s=5)
+        va, vb = gcs.wait_vehicle(a, 1, timeout_s=5), gcs.wait_vehicle(b, 1, timeout_s=5)
         va.upload(mission(3))
         a.send(M.MAVLink_mission_count_message(1, 1, 4, MISSION))  # A opens an upload, then stalls
         deadline = time.monotonic() + 2
@@ -162,7 +162,7 @@ def test_20_percent_loss_each_way_100_items_up_and_down() -> None:
         # At 20 % each way one exchange in three fails (1 - 0.8^2). The devguide's 5 retries give each item a
         # 0.36^6 = 0.2 % chance of running out (a fifth of 100-item transfers would fail); 12 retries make it 2e-6.
         # The short timeouts only keep the test quick (loopback answers in a millisecond).
-        v = link.wait_vehicle(1, timeout_s=10)
+        v = gcs.wait_vehicle(link, 1, timeout_s=10)
         v.timeouts = gcs.Timeouts(timeout_s=0.5, item_timeout_s=0.05, retries=12)
         items = mission(100)
         v.upload(items)
@@ -196,7 +196,7 @@ def test_a_retried_command_long_is_answered_again_but_not_executed_twice() -> No
     with Relay(port, drop=drop_first_ack) as relay, \
             InProcessVehicle([f"udpout:{LOOPBACK}:{relay.vehicle_port}"]) as veh, \
             gcs.connect(f"udpin:{LOOPBACK}:{port}") as link:  # fmt: skip
-        v = link.wait_vehicle(1, timeout_s=5)
+        v = gcs.wait_vehicle(link, 1, timeout_s=5)
         with v.messages(["AUTOPILOT_VERSION"]) as versions:
             ack = v.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, timeout_s=0.3)
             assert ack.accepted and ack.attempts == 2 and acks_dropped, "the first ACK was lost, the retry answered"
@@ -219,7 +219,7 @@ def test_random_datagrams_are_counted_and_ignored_and_the_sender_gets_nothing() 
     with InProcessVehicle([f"udpout:{LOOPBACK}:{pg}", f"udpin:{LOOPBACK}:{pin}"]) as veh, \
             gcs.connect(f"udpin:{LOOPBACK}:{pg}") as link, \
             socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as junk:  # fmt: skip
-        v = link.wait_vehicle(1, timeout_s=5)
+        v = gcs.wait_vehicle(link, 1, timeout_s=5)
         v.upload(mission(10))
         junk.bind((LOOPBACK, 0))
         rng = random.Random(7)
@@ -257,13 +257,13 @@ def test_signing_drops_unsigned_and_wrongly_signed_messages_but_not_heartbeats(t
             gcs.connect(f"udpin:{LOOPBACK}:{ports[0]}", signing_key=key) as signed, \
             gcs.connect(f"udpin:{LOOPBACK}:{ports[1]}") as unsigned, \
             gcs.connect(f"udpin:{LOOPBACK}:{ports[2]}", signing_key=wrong) as forged:  # fmt: skip
-        vs = signed.wait_vehicle(1, timeout_s=5)
+        vs = gcs.wait_vehicle(signed, 1, timeout_s=5)
         vs.upload(mission(5))
         assert vs.download() == mission(5)
         assert vs.command_long(31999).result == M.MAV_RESULT_UNSUPPORTED
         commands_before = veh.server.counters.commands
         for link in (unsigned, forged):
-            v = link.wait_vehicle(1, timeout_s=5)  # its HEARTBEAT goes through unsigned, so it sees the vehicle
+            v = gcs.wait_vehicle(link, 1, timeout_s=5)  # its HEARTBEAT goes through unsigned, so it sees the vehicle
             v.timeouts = quick
             with pytest.raises(gcs.CommandTimeoutError):
                 v.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, timeout_s=0.2,
@@ -291,7 +291,7 @@ def test_signed_messages_cannot_be_replayed_after_a_restart(tmp_path: Path) -> N
     for keep_timestamps in (True, False):
         with Relay(port) as relay, gcs.connect(f"udpin:{LOOPBACK}:{port}", signing_key=key) as link:
             with InProcessVehicle([f"udpout:{LOOPBACK}:{relay.vehicle_port}"], signing_key=key) as veh:
-                v = link.wait_vehicle(1, timeout_s=5)
+                v = gcs.wait_vehicle(link, 1, timeout_s=5)
                 v.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
                 recorded = [d for d in relay.to_vehicle if msg_id_of(d) == M.MAVLINK_MSG_ID_COMMAND_LONG][0]
                 assert not command_ack_after(relay, link, recorded), "a replay is refused while running"
@@ -311,3 +311,48 @@ def test_signed_messages_cannot_be_replayed_after_a_restart(tmp_path: Path) -> N
                     assert v.command_long(31999).result == M.MAV_RESULT_UNSUPPORTED, "fresh signed messages pass"
                 else:
                     assert replayed, "without the kept timestamps the old message would be taken again"
+
+
+def _forged(msg: mavlink.MAVLink_message, src: tuple[int, int], link_id: int, timestamp: int) -> bytes:
+    """``msg`` as a frame of stream (link_id, *src), signed with a key not the link's, stamped ``timestamp``."""
+    mav = M.MAVLink(None, srcSystem=src[0], srcComponent=src[1])
+    mav.signing.secret_key = bytes(32)
+    mav.signing.sign_outgoing = True
+    mav.signing.link_id = link_id
+    mav.signing.timestamp = timestamp
+    return bytes(msg.pack(mav))
+
+
+def test_a_forged_far_future_frame_locks_neither_side_out(tmp_path: Path) -> None:
+    """Stock pymavlink records a stream's timestamp before it checks the signature: one forged frame stamped a year
+    ahead would make every real frame of that stream look like a replay. The shared policy checks first."""
+    key = tmp_path / "key"
+    key.write_text("correct horse battery staple\n")
+    port = free_udp_port()
+    with Relay(port) as relay, gcs.connect(f"udpin:{LOOPBACK}:{port}", signing_key=key) as link, \
+            InProcessVehicle([f"udpout:{LOOPBACK}:{relay.vehicle_port}"], signing_key=key) as veh:  # fmt: skip
+        v = gcs.wait_vehicle(link, 1, timeout_s=5)
+        assert v.command_long(31999).result == M.MAV_RESULT_UNSUPPORTED, "both streams are established"
+        year = 365 * 86400 * 100_000  # signing ticks of 10 us
+        gcs_stream = (link.conn.mav.signing.link_id, link.source_system, link.source_component)
+        vehicle_stream = (veh.server.links[0].mav.signing.link_id, 1, 1)
+        to_vehicle = M.MAVLink_command_long_message(1, 1, 31999, 0, 0, 0, 0, 0, 0, 0, 0)
+        relay.inject_to_vehicle(_forged(to_vehicle, gcs_stream[1:], gcs_stream[0],
+                                        link.conn.mav.signing.timestamp + year))  # fmt: skip
+        to_gcs = M.MAVLink_command_ack_message(31999, M.MAV_RESULT_ACCEPTED, 0, 0, link.source_system,
+                                               link.source_component)  # fmt: skip
+        relay.gcs_side.sendto(_forged(to_gcs, vehicle_stream[1:], vehicle_stream[0],
+                                      veh.server.links[0].mav.signing.timestamp + year), relay.gcs_addr)  # fmt: skip
+        deadline = time.monotonic() + 5
+        while (veh.server.counters.signature_rejected < 1 or link.stats.signature_rejected < 1) \
+                and time.monotonic() < deadline:  # fmt: skip
+            time.sleep(0.01)
+        assert veh.server.counters.signature_rejected == 1 and link.stats.signature_rejected == 1
+        assert veh.server.signing is not None
+        fcc_streams = veh.server.signing.streams
+        assert fcc_streams[gcs_stream] < link.conn.mav.signing.timestamp + year / 2, "the FCC's stream did not move"
+        gcs_streams = link.conn.mav.signing.stream_timestamps
+        assert gcs_streams[vehicle_stream] < veh.server.links[0].mav.signing.timestamp + year / 2
+        commands = veh.server.counters.commands
+        assert v.command_long(31999).result == M.MAV_RESULT_UNSUPPORTED, "the real GCS and vehicle still talk"
+        assert veh.server.counters.commands == commands + 1 and veh.server.counters.signature_rejected == 1
