@@ -28,6 +28,7 @@ from gcs.items import MissionItem, MissionType
 from gcs.link import DEFAULT_URL, Link, connect
 from gcs.telemetry import VehicleState
 from gcs.vehicle import Vehicle, wait_vehicle
+from hil_bridge.mavlink_policy import RELATIVE_ALT_FRAMES
 
 M = mavlink
 PROG = "ruav-gcs"
@@ -132,7 +133,7 @@ def cmd_clear(v: Vehicle, args: argparse.Namespace) -> int:
 def _takeoff_alt(mission: Sequence[MissionItem], given: float | None) -> float:
     if given is not None:
         return given
-    rel = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+    rel = RELATIVE_ALT_FRAMES
     for it in mission:
         if it.command == M.MAV_CMD_NAV_TAKEOFF and it.frame in rel and it.z > 0:
             return it.z

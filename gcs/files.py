@@ -37,6 +37,7 @@ from gcs.items import (
     position_scale,
     rally_point,
 )
+from hil_bridge.mavlink_policy import RELATIVE_ALT_FRAMES
 
 M = mavlink
 PLAN_GROUND_STATION = "ruav-gcs"
@@ -260,7 +261,7 @@ def _mission_to_json(items: Sequence[MissionItem]) -> list[dict]:
             "type": "SimpleItem",
         }
         if it.is_global:
-            rel = it.frame in (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+            rel = it.frame in RELATIVE_ALT_FRAMES
             d.update({"AMSLAltAboveTerrain": None, "Altitude": _null(it.z), "AltitudeMode": 1 if rel else 2})
         out.append(d)
     return out
