@@ -135,11 +135,15 @@ class ParamRegistry:
 
     def save(self, path: Path) -> None:
         path = Path(path)
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(self.file_text())
+        tmp.replace(path)  # a crash mid-write never leaves half a file
+
+    def file_text(self) -> str:
+        """The parameter file's text: one ``NAME VALUE  # unit description`` line per parameter."""
         lines = ["# ruav-hil FCC parameters: NAME VALUE"]
         for spec in self._specs.values():
             value = self._values[spec.name]
             shown = f"{int(value)}" if spec.integer else f"{value:.9g}"
             lines.append(f"{spec.name:<16} {shown:>14}  # {spec.unit} {spec.description}".rstrip())
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text("\n".join(lines) + "\n")
-        tmp.replace(path)  # a crash mid-write never leaves half a file
+        return "\n".join(lines) + "\n"

@@ -27,6 +27,7 @@ from fcc.commander import CommandResult, FlightMode, Severity
 from fcc.core import FlightComputer
 from fcc.gcs_link import telemetry
 from fcc.gcs_link.mission_protocol import MissionProtocol, Partner, Plan
+from fcc.gcs_link.persist import BackgroundWriter
 from fcc.gcs_link.signing import LinkSigning
 from fcc.mission.items import FENCE, MISSION, RALLY
 from fcc.params import ParamError
@@ -111,7 +112,10 @@ class GcsServer:
 
     def __post_init__(self) -> None:
         self.links = [self._open(url) for url in self.urls]
+        self.writer = BackgroundWriter()  # the parameter file and the signing timestamps: off the control loop
+        self._write_errors_told = 0
         if self.signing is not None:
+            self.signing.writer = self.writer
             for i, link in enumerate(self.links):
                 self.signing.attach(link, link_id=i)
         self.rates = [telemetry.StreamRates() for _ in self.links]
@@ -366,7 +370,7 @@ class GcsServer:
         else:
             self.fc.apply_params()
             if self.params_path is not None:
-                r.save(self.params_path)
+                self.writer.submit(self.params_path, r.file_text())
         self._broadcast(self._param_value(name))  # the stored value, new or old: every GCS stays in step
 
     # --- sending --------------------------------------------------------------------------------------------
@@ -416,6 +420,9 @@ class GcsServer:
             fc.commander.gcs_lost()
         if self.signing is not None:
             self.signing.maybe_save(self.links, now)
+        if self.writer.errors != self._write_errors_told:
+            self._write_errors_told = self.writer.errors
+            self._statustext(f"Not saved: {self.writer.last_error}", M.MAV_SEVERITY_WARNING)
         if self.tlog is not None:
             self.tlog.maybe_flush(now)
 
@@ -431,6 +438,7 @@ class GcsServer:
     def close(self) -> None:
         if self.signing is not None:
             self.signing.save(self.links)
+        self.writer.close()  # what is submitted reaches the disk before the process ends
         for link in self.links:
             link.close()
         if self.tlog is not None:

@@ -9,6 +9,7 @@ two things are added here:
   a message recorded before a restart can be replayed after it (pymavlink accepts a new stream up to a minute old).
   The last timestamp of every incoming stream ``(link id, sysid, compid)`` and our own outgoing one are written
   to ``KEYFILE.timestamps`` (JSON) at most once a second while they change and on close, and read back at start;
+  the control loop only takes the snapshot, a ``BackgroundWriter`` (``fcc/gcs_link/persist.py``) writes it;
   all links share one table of streams, so a message accepted on one link cannot be replayed on another.
   What is not yet written when the process dies (at most the last second) stays replayable once.
 * **Signature before timestamp**, the key file's forms and what is accepted unsigned are the shared policy's
@@ -18,10 +19,10 @@ two things are added here:
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any
 
+from fcc.gcs_link.persist import BackgroundWriter, write_atomically
 from hil_bridge.mavlink_policy import SigningKeyError, install_signing, load_key, timestamp_now
 
 __all__ = ["LinkSigning", "SigningKeyError", "load_key", "state_path_for"]
@@ -32,9 +33,10 @@ SAVE_EVERY_S = 1.0
 class LinkSigning:
     """The key and the timestamp table of all of one FCC's links."""
 
-    def __init__(self, key: bytes, state_path: Path | None) -> None:
+    def __init__(self, key: bytes, state_path: Path | None, writer: BackgroundWriter | None = None) -> None:
         self.key = key
         self.state_path = state_path
+        self.writer = writer  # None: written at once (the caller is not the control loop)
         self.streams: dict[tuple[int, int, int], int] = {}
         self.outgoing = 0
         self._saved: tuple[int, dict[tuple[int, int, int], int]] | None = None
@@ -81,12 +83,14 @@ class LinkSigning:
             "timestamp": self.outgoing,
             "streams": {f"{a},{b},{c}": v for (a, b, c), v in sorted(self.streams.items())},
         }
-        tmp = self.state_path.with_name(self.state_path.name + ".tmp")
-        try:
-            tmp.write_text(json.dumps(data, indent=1) + "\n")
-            os.replace(tmp, self.state_path)
-        except OSError:
-            return  # a read-only directory: signing still works, only without persistence
+        text = json.dumps(data, indent=1) + "\n"
+        if self.writer is not None:
+            self.writer.submit(self.state_path, text)
+        else:
+            try:
+                write_atomically(self.state_path, text)
+            except OSError:
+                return  # a read-only directory: signing still works, only without persistence
         self._saved = (self.outgoing, dict(self.streams))
 
 
