@@ -27,9 +27,12 @@ def start_answerer(device: str | Path, baud: int = 921600) -> subprocess.Popen[b
 
 
 def run_demo(
-    steps: int, *, baud: int = 921600, paced: bool = False, faults: LineFaults | None = None
+    steps: int, *, baud: int = 921600, paced: bool = False, faults: LineFaults | None = None,
+    answer_timeout_s: float = 1.0,
 ) -> tuple[LockstepResult, int, str]:
-    """Run the demo; returns the plant side's result, the FCC stand-in's exit code and its stderr."""
+    """Run the demo; returns the plant side's result, the FCC stand-in's exit code and its stderr.
+
+    ``answer_timeout_s``: how long a step waits for its answer before it counts as late (and unanswered)."""
     faults = faults or LineFaults()
     with tempfile.TemporaryDirectory(prefix="ruav-link-") as tmp:
         link = Path(tmp) / "veh1"
@@ -38,7 +41,7 @@ def run_demo(
             fcc = start_answerer(link, baud)
             try:
                 with line.open_owner_end() as end:
-                    result = run_lockstep(end, steps)
+                    result = run_lockstep(end, steps, answer_timeout_s=answer_timeout_s)
             finally:
                 line.hang_up()  # the stand-in sees a hang-up and exits
                 try:
@@ -55,9 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--baud", type=int, default=921600)
     parser.add_argument("--paced", action="store_true", help="pace the line at baud/10 bytes per second (8N1)")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    parser.add_argument("--answer-timeout-s", type=float, default=1.0,
+                        help="wait this long for each answer before the step counts as late (default 1)")
     args = parser.parse_args(argv)
     try:
-        result, fcc_rc, fcc_err = run_demo(args.steps, baud=args.baud, paced=args.paced)
+        result, fcc_rc, fcc_err = run_demo(args.steps, baud=args.baud, paced=args.paced,
+                                           answer_timeout_s=args.answer_timeout_s)
     except (TimeoutError, LinkClosed) as exc:
         print(f"link demo: {exc}", file=sys.stderr)
         return 1

@@ -16,7 +16,7 @@ from hil_bridge.demo import start_answerer
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
 from hil_bridge.loopback import run_lockstep, synthetic_sample
-from hil_bridge.serial_line import LineFaults, VirtualSerialLine, bytes_per_second, open_serial_device
+from hil_bridge.serial_line import LineFaults, VirtualSerialLine, open_serial_device
 
 pytestmark = pytest.mark.hil
 
@@ -29,8 +29,9 @@ def as_on_the_wire(sample: SensorSample) -> SensorSample:
 
 
 def test_two_processes_10000_lockstep_steps_without_loss() -> None:
-    out = subprocess.run([sys.executable, "-m", "hil_bridge.demo", "--steps", "10000", "--json"],
-                         capture_output=True, text=True, timeout=300)
+    # A late step here would mean a lost frame, not a slow machine: each answer may take up to 30 s.
+    out = subprocess.run([sys.executable, "-m", "hil_bridge.demo", "--steps", "10000", "--json",
+                          "--answer-timeout-s", "30"], capture_output=True, text=True, timeout=300)  # fmt: skip
     assert out.returncode == 0, out.stderr + out.stdout
     r = json.loads(out.stdout)
     assert r["answered"] == 10_000 and r["mismatched"] == 0 and r["late_steps"] == 0
@@ -42,26 +43,26 @@ def test_two_processes_10000_lockstep_steps_without_loss() -> None:
     assert "Traceback" not in r["fcc_stderr"]
 
 
-def test_paced_57600_line_carries_5760_bytes_per_second() -> None:
-    rate = bytes_per_second(57600)
+def test_paced_57600_line_delivers_every_byte_in_order_with_the_sender_backlogged() -> None:
+    """Counts and order over the real relay; the rate itself is the pacing law's (next test, on a given clock) and
+    tools/bench_link.py's figure."""
     chunk = bytes(range(256))
+    sent = bytearray()
+    got = bytearray()
     with VirtualSerialLine(baud=57600, paced=True) as line, line.open_owner_end() as owner:
         with open_serial_device(line.peer_path, 57600) as peer:
-            first_t = None
-            received = 0
-            while first_t is None or time.monotonic() - first_t < 2.5:
-                if owner.backlog_bytes < 4096:
-                    owner.write(chunk)  # keep the sender backlogged: the line, not the writer, sets the pace
+            while len(sent) < 8 * 1024:  # 1.4 s of line time, more than the relay's and the kernel's buffers
+                if owner.backlog_bytes < 4096 and owner.write(chunk):
+                    sent += chunk  # keep the sender backlogged: the line, not the writer, sets the pace
                 owner.flush()
                 if peer.wait_readable(0.01):
-                    n = len(peer.read_available())
-                    if first_t is None:
-                        first_t = time.monotonic()  # count from the first arrival: only the line's rate remains
-                    else:
-                        received += n
-            elapsed = time.monotonic() - first_t
-    measured = received / elapsed
-    assert abs(measured - rate) / rate < 0.10, f"{measured:.0f} B/s against {rate:.0f}"
+                    got += peer.read_available()
+            deadline = time.monotonic() + 60  # a bound on waiting for the rest, not a pass/fail on speed
+            while len(got) < len(sent) and time.monotonic() < deadline:
+                owner.flush()
+                if peer.wait_readable(0.05):
+                    got += peer.read_available()
+    assert bytes(got) == bytes(sent), f"{len(got)} of {len(sent)} bytes, in order"
 
 
 def test_bit_flips_are_counted_and_never_handed_on() -> None:

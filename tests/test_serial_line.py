@@ -18,6 +18,7 @@ from hil_bridge.serial_line import (
     LineFaults,
     LinkClosed,
     VirtualSerialLine,
+    _Direction,
     bytes_per_second,
     open_serial_device,
 )
@@ -159,3 +160,37 @@ def test_added_latency_delays_every_byte() -> None:
             assert time.monotonic() - t0 >= 0.15
             peer.write(b"back")  # the other direction is unaffected
             assert read_exactly(owner, 4) == b"back"
+
+
+def test_the_pacing_law_on_a_given_clock() -> None:
+    """A UART at B/10 bytes per second: what has left by time t is rate x t after it started; an idle UART earns
+    no credit. Real writes to a real pipe, times passed in."""
+    rate = bytes_per_second(57600)  # 5760 B/s
+    r, w = os.pipe()
+    try:
+        os.set_blocking(r, False)
+        d = _Direction(-1, w, rate, LineFaults(), 0)
+
+        def arrived() -> int:
+            try:
+                return len(os.read(r, 65536))
+            except BlockingIOError:
+                return 0
+
+        d.accept(bytes(2000), now=0.0)  # times exact in binary: 0.125 s is 720 bytes
+        assert d.pump(0.0) is not None and arrived() == 0, "nothing leaves at once"
+        d.pump(0.125)
+        assert arrived() == 720, "0.125 s of line"
+        d.pump(0.25)
+        assert arrived() == 720, "0.125 s more"
+        d.pump(100.0)  # long after: the rest, and nothing more
+        assert arrived() == 2000 - 2 * 720
+        d.accept(bytes(1000), now=500.0)  # idle since 0.35 s: no credit saved up
+        d.pump(500.125)
+        assert arrived() == 720
+        assert d.pump(500.125) is not None and arrived() == 0, "the rest waits for the line"
+        d.pump(501.0)
+        assert arrived() == 280 and d.pump(501.0) is None
+    finally:
+        os.close(r)
+        os.close(w)

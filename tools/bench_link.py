@@ -52,7 +52,8 @@ def main() -> None:
     result, rc, _ = run_demo(args.steps)
     ok = result.answered == result.steps and result.mismatched == 0 and rc == 0
     print(f"(a) lockstep over an unpaced pty, two processes: {result.round_trips_per_s:,.0f} round trips/s "
-          f"({result.steps} steps in {result.wall_s:.2f} s, {'no loss' if ok else 'LOSS OR MISMATCH'}); "
+          f"({result.steps} steps in {result.wall_s:.2f} s, {'no loss' if ok else 'LOSS OR MISMATCH'}, "
+          f"{result.late_steps} late past the 1 s answer timeout); "
           f"at 250 Hz that is {result.round_trips_per_s / 250:.1f}x real time before physics and control")
     print("(b) paced lines, HIL_SENSOR back to back:")
     print(f"    {'baud':>7} {'B/s':>7} {'bound/s':>8} {'got/s':>8} {'ratio':>6}")

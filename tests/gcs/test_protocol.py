@@ -184,34 +184,54 @@ def test_unknown_and_refused_commands_are_answered_with_their_result(pair) -> No
 
 
 def test_a_retried_command_long_is_answered_again_but_not_executed_twice() -> None:
+    """Counts and order only: how many retries a loaded machine needs does not matter, each is answered and none
+    is executed again (the replies the vehicle sent are counted at the relay)."""
     port = free_udp_port()
     acks_dropped = []
+    versions_sent = [0]
+    acks_sent = [0]
 
     def drop_first_ack(data: bytes, up: bool) -> bool:
-        if up and msg_id_of(data) == M.MAVLINK_MSG_ID_COMMAND_ACK and not acks_dropped:
-            acks_dropped.append(data)
-            return True
+        if up and msg_id_of(data) == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            versions_sent[0] += 1
+        if up and msg_id_of(data) == M.MAVLINK_MSG_ID_COMMAND_ACK:
+            acks_sent[0] += 1  # the vehicle sends a command's reply message before its ACK: counted before it
+            if not acks_dropped:
+                acks_dropped.append(data)
+                return True
         return False
+
+    def requests_sent(relay: Relay) -> list[int]:
+        """The confirmation field of each AUTOPILOT_VERSION request that went to the vehicle, in order."""
+        out = []
+        for d in list(relay.to_vehicle):
+            m = M.MAVLink(None).parse_char(bytearray(d))
+            if m is not None and m.get_type() == "COMMAND_LONG" and m.param1 == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+                out.append(m.confirmation)
+        return out
+
+    def settled(acks: int) -> None:
+        """Until the vehicle has answered ``acks`` requests (a bound on waiting, not a pass/fail on speed)."""
+        deadline = time.monotonic() + 10
+        while acks_sent[0] < acks and time.monotonic() < deadline:
+            time.sleep(0.01)
 
     with Relay(port, drop=drop_first_ack) as relay, \
             InProcessVehicle([f"udpout:{LOOPBACK}:{relay.vehicle_port}"]) as veh, \
             gcs.connect(f"udpin:{LOOPBACK}:{port}") as link:  # fmt: skip
         v = gcs.wait_vehicle(link, 1, timeout_s=5)
-        with v.messages(["AUTOPILOT_VERSION"]) as versions:
-            ack = v.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, timeout_s=0.3)
-            assert ack.accepted and ack.attempts == 2 and acks_dropped, "the first ACK was lost, the retry answered"
-            assert versions.get(0.5) is not None and versions.get(0.3) is None, "executed once: one reply message"
-            assert veh.server.counters.commands_repeated == 1
-            v.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
-            assert versions.get(0.5) is not None, "a new request (confirmation 0) is executed again"
-        confirmations = [c for c in (_confirmation(d) for d in relay.to_vehicle) if c is not None]
-        assert confirmations[:3] == [0, 1, 0], "each retry carries the confirmation one higher"
-
-
-def _confirmation(datagram: bytes) -> int | None:
-    mav = M.MAVLink(None)
-    m = mav.parse_char(bytearray(datagram))
-    return m.confirmation if m is not None and m.get_type() == "COMMAND_LONG" else None
+        ack = v.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, timeout_s=0.3,
+                             retries=10)  # fmt: skip
+        assert ack.accepted and ack.attempts >= 2 and acks_dropped, "the first ACK was lost, a retry answered"
+        sent = requests_sent(relay)
+        assert sent == list(range(ack.attempts)), "each retry carries the confirmation one higher"
+        settled(len(sent))
+        assert veh.server.counters.commands_repeated == len(sent) - 1, "every retry answered from the record"
+        assert versions_sent[0] == 1, "executed once: one AUTOPILOT_VERSION"
+        v.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION, timeout_s=5.0)
+        assert requests_sent(relay)[len(sent)] == 0
+        settled(len(sent) + 1)
+        assert versions_sent[0] == 2, "a new request (confirmation 0) is executed again"
 
 
 def test_random_datagrams_are_counted_and_ignored_and_the_sender_gets_nothing() -> None:
