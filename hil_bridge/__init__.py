@@ -1,5 +1,6 @@
 """The HIL link layer both the FCC and the plant import: serial lines, MAVLink framing, the HIL contract,
-lockstep and link statistics. It imports neither ``fcc`` nor ``plant``."""
+lockstep and link statistics; and the MAVLink policy (``hil_bridge.mavlink_policy``) that the gcs library shares
+with the FCC. It imports none of ``fcc``, ``plant``, ``gcs``, ``ruav_sim`` (docs/architecture.md)."""
 
 from hil_bridge.contract import ActuatorCommand, GpsFix, ObstacleScan, SensorSample, TrafficReport, decode
 from hil_bridge.endpoint import LinkStats, MavEndpoint
