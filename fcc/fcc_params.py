@@ -60,6 +60,8 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("OA_LDMIN_M", _A.l_dmin_m, 1.0, 100.0, "m", "detection box minimum length l_dmin"),
     ParamSpec("OA_SL_S", _A.look_ahead_s, 0.0, 20.0, "s", "detection box look-ahead S_l (l_d = l_dmin + G_s S_l)"),
     ParamSpec("OA_BW_M_S", _A.braking_weight_m_s, 0.0, 5.0, "m/s", "braking weight B_w"),
+    # The margin flown is wider than the 1.0 m a run is judged by (docs/cli.md): a helicopter tracks an
+    # avoidance path to within about half a metre, and that must not come out of the required clearance.
     ParamSpec("OA_MARGIN_M", _A.safety_margin_m, 0.0, 10.0, "m", "safety margin around the vehicle (every OA_ALGO)"),
     ParamSpec("OA_LAT_GAIN", _A.lateral_gain_1_s, 0.0, 5.0, "1/s", "lateral force L_f (m) to speed (m/s)"),
     ParamSpec("OA_ADSB_RAD_M", 0.775, 0.1, 50.0, "m", "radius assumed for an ADS-B target"),

@@ -1,4 +1,4 @@
-"""``ruav-fcc``: the flight control computer as a process (DESIGN.md section 5).
+"""``ruav-fcc``: the flight control computer as a process (docs/fcc.md, docs/cli.md).
 
 It opens the HIL device (a pty end or a real tty) and nothing else of the plant; each HIL_SENSOR is one control
 cycle, answered at once with HIL_ACTUATOR_CONTROLS stamped with the sample's time; HIL_GPS feeds the estimator.
@@ -18,6 +18,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from fcc.commander import Severity
 from fcc.core import FlightComputer
 from fcc.fcc_params import make_registry
 from fcc.gcs_link.server import COMPONENT_ID, GcsServer
@@ -96,7 +97,7 @@ class FccNode:
         hil_ok = now - self._last_hil_s <= HIL_SILENT_S
         if self.gcs.hil_ok and not hil_ok:
             self.hil_silences += 1
-            self.fc.commander.say("HIL link silent: no sensor data", mavlink.MAV_SEVERITY_CRITICAL)
+            self.fc.commander.say("HIL link silent: no sensor data", Severity.CRITICAL)
         self.gcs.hil_ok = hil_ok
         if now >= self._next_heartbeat_s:
             self._next_heartbeat_s = now + 1.0

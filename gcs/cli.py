@@ -1,4 +1,4 @@
-"""``ruav-gcs``: upload, download and clear plans, fly a mission, show a vehicle's status (DESIGN.md section 5).
+"""``ruav-gcs``: upload, download and clear plans, fly a mission, show a vehicle's status (docs/cli.md, docs/gcs.md).
 
     ruav-gcs --connect udpin:127.0.0.1:14550 upload mission.plan
     ruav-gcs --connect udpin:127.0.0.1:14550 download back.plan
@@ -27,7 +27,8 @@ from gcs.files import Plan, PlannedHome, read_plan_file, write_plan_file
 from gcs.items import MissionItem, MissionType
 from gcs.link import DEFAULT_URL, Link, connect
 from gcs.telemetry import VehicleState
-from gcs.vehicle import Vehicle
+from gcs.vehicle import Vehicle, wait_vehicle
+from hil_bridge.mavlink_policy import RELATIVE_ALT_FRAMES
 
 M = mavlink
 PROG = "ruav-gcs"
@@ -132,7 +133,7 @@ def cmd_clear(v: Vehicle, args: argparse.Namespace) -> int:
 def _takeoff_alt(mission: Sequence[MissionItem], given: float | None) -> float:
     if given is not None:
         return given
-    rel = (M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
+    rel = RELATIVE_ALT_FRAMES
     for it in mission:
         if it.command == M.MAV_CMD_NAV_TAKEOFF and it.frame in rel and it.z > 0:
             return it.z
@@ -301,7 +302,7 @@ STATUS_WAIT_S = 0.5
 
 def cmd_status(link: Link, args: argparse.Namespace) -> int:
     if args.sysid is not None:
-        vehicles = [link.wait_vehicle(args.sysid, args.wait_s)]
+        vehicles = [wait_vehicle(link, args.sysid, args.wait_s)]
     else:
         end = time.monotonic() + args.wait_s
         while not link.vehicles():
@@ -361,7 +362,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "status":
             return cmd_status(link, args)
-        v = link.wait_vehicle(args.sysid, args.wait_s)
+        v = wait_vehicle(link, args.sysid, args.wait_s)
         handler = {"upload": cmd_upload, "download": cmd_download, "clear": cmd_clear, "fly": cmd_fly}
         return handler[args.command](v, args)
     except GcsError as exc:

@@ -1,11 +1,11 @@
-"""``ruav-sim SCENARIO``: a whole scenario flown by separate processes, as on the bench (DESIGN.md section 5).
+"""``ruav-sim SCENARIO``: a whole scenario flown by separate processes, as on the bench (docs/cli.md).
 
 It starts ``ruav-plant`` and one ``ruav-fcc`` per vehicle over ptys, and plays the ground station through the
 ``gcs`` library over UDP: each vehicle gets its mission (take-off, the scenario's waypoints at its speed, a landing
 at the last one) and the known obstacles as its fence (circle exclusions), is armed and started. The plant is held
 at ``SETUP_AT_S`` of simulated time while this happens, so in lockstep the run depends on the seed alone. It then
 waits until every vehicle has landed (or ``--duration-s`` of simulated time passes), and writes into OUT:
-``summary.json`` (DESIGN.md section 5's keys), one tlog per vehicle, the plant's truth log, and the figures
+``summary.json`` (docs/cli.md's keys), one tlog per vehicle, the plant's truth log, and the figures
 (trajectories, and altitude, yaw rate, pitch and roll against time). It exits 1 when a vehicle collided or did not
 complete its mission, 2 on a setup error.
 """
@@ -29,12 +29,11 @@ from pymavlink.dialects.v20 import common as M
 
 import gcs
 from fcc.avoidance import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_code
-from gcs import items as gi
 from hil_bridge.geo import LocalFrame
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_argv, flightgear_config
 from plant.flightgear.sender import FlightGearConfig
-from plant.scenario import Scenario, ScenarioError, VehicleSpec, load_scenario, with_wind_flags
-from ruav_sim.figures import draw
+from plant.scenario import ScenarioError, load_scenario, with_wind_flags
+from ruav_sim.plan import fence_for, mission_for
 
 # Telemetry the orchestrator does not look at, stopped on its own link to each FCC (16 FCCs would otherwise send
 # it some 400 messages a second, for nothing; mode, arming, position and mission progress stay).
@@ -66,28 +65,6 @@ class SimOptions:
     # lockstep (a loaded machine can hold an FCC up longer than the plant's 0.5 s default), the plant's own in real time
     answer_timeout_s: float | None = None
     figures: bool = True
-
-
-def mission_for(spec: VehicleSpec, frame: LocalFrame) -> list[gi.MissionItem]:
-    start = frame.to_geodetic(spec.start_ne_m[0], spec.start_ne_m[1], 0.0)
-    first_alt = spec.waypoints_ne_alt_m[0][2]
-    items = [gi.takeoff(first_alt, start.lat_deg, start.lon_deg), gi.change_speed(spec.speed_m_s)]
-    for n, e, alt in spec.waypoints_ne_alt_m:
-        p = frame.to_geodetic(n, e, 0.0)
-        items.append(gi.waypoint(p.lat_deg, p.lon_deg, alt))
-    last = frame.to_geodetic(spec.waypoints_ne_alt_m[-1][0], spec.waypoints_ne_alt_m[-1][1], 0.0)
-    items.append(gi.land(last.lat_deg, last.lon_deg))
-    return items
-
-
-def fence_for(scenario: Scenario, frame: LocalFrame) -> list[gi.MissionItem]:
-    """The obstacles on the map: the static ones marked known (the others are for the sensors to find)."""
-    out = []
-    for obs in scenario.static_obstacles:
-        if obs.known:
-            p = frame.to_geodetic(obs.center_ne_m[0], obs.center_ne_m[1], 0.0)
-            out.append(gi.fence_circle(p.lat_deg, p.lon_deg, obs.radius_m, inclusion=False))
-    return out
 
 
 class _Lines:
@@ -157,7 +134,7 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                 raise SetupError(f"ruav-plant exited: {' '.join(plant_err.lines)[-300:]}")
             vehicles = {}
             for spec in scenario.vehicles:
-                v = links[spec.sysid].wait_vehicle(spec.sysid, timeout_s=120.0)
+                v = gcs.wait_vehicle(links[spec.sysid], spec.sysid, timeout_s=120.0)
                 for msg_id in UNWATCHED_STREAMS:  # this link only: a --gcs ground station keeps its own rates
                     v.set_message_interval(msg_id, 0.0)
                 v.upload_mission(mission_for(spec, frame))
@@ -190,6 +167,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
     plant_summary = json.loads((out / "plant_summary.json").read_text())
     summary = _summary(plant_summary, complete, wall_s)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    from ruav_sim.figures import draw  # matplotlib (the sim extra) only once a run has something to draw
+
     summary["figures"] = [str(p) for p in draw(out / "truth.npz", scenario, out)] if options.figures else []
     return summary
 
@@ -304,6 +283,11 @@ def main(argv: list[str] | None = None) -> int:
                       extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance, avoider=args.avoider,
                       flightgear=flightgear_config(args), wind=args.wind,
                       turbulence=args.turbulence)  # fmt: skip
+    try:
+        import ruav_sim.figures  # noqa: F401 - before a minute of flying: the figures need matplotlib
+    except ImportError as exc:
+        print(f"ruav-sim: {exc}", file=sys.stderr)
+        return 2
     print(f"ruav-sim: {args.scenario} -> {out}/", flush=True)
     try:
         summary = run(args.scenario, out, opts)

@@ -22,7 +22,7 @@ pytestmark = pytest.mark.hil
 BENCH_ONLY = {"sixteen_swap"}
 SCENARIOS = sorted(p for p in Path(__file__).resolve().parent.parent.joinpath("scenarios").glob("*.toml")
                    if p.stem not in BENCH_ONLY)  # fmt: skip
-SAFETY_MARGIN_M = 1.0  # DESIGN.md section 5's default
+SAFETY_MARGIN_M = 1.0  # docs/cli.md: ruav-sim's margin
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda p: p.stem)

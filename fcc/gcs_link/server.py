@@ -14,25 +14,25 @@ rejected for its signature is counted apart from other bad data; both sums go ou
 from __future__ import annotations
 
 import math
-import os
 import struct
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-os.environ.setdefault("MAVLINK20", "1")  # before mavutil is imported: speak MAVLink 2
-from pymavlink import mavutil  # noqa: E402
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
 
-from fcc.commander import FlightMode  # noqa: E402
-from fcc.core import FlightComputer  # noqa: E402
-from fcc.gcs_link import telemetry  # noqa: E402
-from fcc.gcs_link.mission_protocol import MissionProtocol, Partner, Plan  # noqa: E402
-from fcc.gcs_link.signing import LinkSigning  # noqa: E402
-from fcc.mission.items import FENCE, MISSION, RALLY  # noqa: E402
-from fcc.params import ParamError  # noqa: E402
-from hil_bridge.geo import GeoPoint  # noqa: E402
+from fcc.commander import CommandResult, FlightMode, Severity
+from fcc.core import FlightComputer
+from fcc.gcs_link import telemetry
+from fcc.gcs_link.mission_protocol import MissionProtocol, Partner, Plan
+from fcc.gcs_link.persist import BackgroundWriter
+from fcc.gcs_link.signing import LinkSigning
+from fcc.mission.items import FENCE, MISSION, RALLY
+from fcc.params import ParamError
+from hil_bridge import mavlink_policy  # MAVLink 2, the dialect
+from hil_bridge.geo import GeoPoint
 
 M = mavlink
 COMPONENT_ID = M.MAV_COMP_ID_AUTOPILOT1
@@ -46,6 +46,17 @@ CAPABILITIES = (
 RETRANSMISSION_WINDOW_S = 3.0  # a COMMAND_LONG with confirmation > 0 this soon after the same one is a repeat
 MAX_DATAGRAMS_PER_POLL = 1000  # bounded: a flood must not starve the control loop
 TLOG_FLUSH_EVERY_S = 1.0
+MAV_RESULT_OF = {
+    CommandResult.ACCEPTED: M.MAV_RESULT_ACCEPTED,
+    CommandResult.DENIED: M.MAV_RESULT_DENIED,
+    CommandResult.TEMPORARILY_REJECTED: M.MAV_RESULT_TEMPORARILY_REJECTED,
+}
+MAV_SEVERITY_OF = {
+    Severity.EMERGENCY: M.MAV_SEVERITY_EMERGENCY,
+    Severity.CRITICAL: M.MAV_SEVERITY_CRITICAL,
+    Severity.WARNING: M.MAV_SEVERITY_WARNING,
+    Severity.INFO: M.MAV_SEVERITY_INFO,
+}
 
 
 class TlogWriter:
@@ -101,7 +112,10 @@ class GcsServer:
 
     def __post_init__(self) -> None:
         self.links = [self._open(url) for url in self.urls]
+        self.writer = BackgroundWriter()  # the parameter file and the signing timestamps: off the control loop
+        self._write_errors_told = 0
         if self.signing is not None:
+            self.signing.writer = self.writer
             for i, link in enumerate(self.links):
                 self.signing.attach(link, link_id=i)
         self.rates = [telemetry.StreamRates() for _ in self.links]
@@ -119,8 +133,8 @@ class GcsServer:
         if not url.startswith(("udp", "tcp")) and ":" in url.rsplit("/", 1)[-1]:
             device, _, b = url.rpartition(":")
             baud = int(b)
-        conn = mavutil.mavlink_connection(device, baud=baud, source_system=self.sysid,
-                                          source_component=COMPONENT_ID, dialect="common", autoreconnect=True)
+        conn = mavlink_policy.mavlink_connection(device, baud=baud, source_system=self.sysid,
+                                                 source_component=COMPONENT_ID, autoreconnect=True)
         conn.mav.robust_parsing = True
         return conn
 
@@ -196,7 +210,7 @@ class GcsServer:
                 self._send_to(reply.to.link, reply.message)
             return
         if kind == "MISSION_SET_CURRENT":
-            if self.fc.commander.set_current(m.seq) == M.MAV_RESULT_ACCEPTED:
+            if self.fc.commander.set_current(m.seq) is CommandResult.ACCEPTED:
                 self._send_to(link, telemetry.mission_current(self.fc))
             return
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
@@ -234,6 +248,11 @@ class GcsServer:
         self._send_to(link, ack)
 
     def _execute(self, link: int, command: int, p: tuple, is_int: bool, frame: int) -> int:
+        """The MAV_RESULT of one command: the endpoint's own, or the commander's result mapped."""
+        result = self._dispatch(link, command, p, is_int, frame)
+        return MAV_RESULT_OF[result] if isinstance(result, CommandResult) else result
+
+    def _dispatch(self, link: int, command: int, p: tuple, is_int: bool, frame: int) -> CommandResult | int:
         fc, cmd = self.fc, self.fc.commander
         if command == M.MAV_CMD_COMPONENT_ARM_DISARM:
             if p[0] == 1.0:
@@ -274,7 +293,7 @@ class GcsServer:
             return self._request_message(link, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
         return M.MAV_RESULT_UNSUPPORTED
 
-    def _reposition(self, p: tuple, is_int: bool) -> int:
+    def _reposition(self, p: tuple, is_int: bool) -> CommandResult | int:
         frame = self.fc.estimator.frame
         if frame is None:
             return M.MAV_RESULT_TEMPORARILY_REJECTED
@@ -351,7 +370,7 @@ class GcsServer:
         else:
             self.fc.apply_params()
             if self.params_path is not None:
-                r.save(self.params_path)
+                self.writer.submit(self.params_path, r.file_text())
         self._broadcast(self._param_value(name))  # the stored value, new or old: every GCS stays in step
 
     # --- sending --------------------------------------------------------------------------------------------
@@ -387,7 +406,7 @@ class GcsServer:
                     self._send_to(i, msg)
         while fc.commander.events:
             ev = fc.commander.events.popleft()
-            self._statustext(ev.text, ev.severity)
+            self._statustext(ev.text, MAV_SEVERITY_OF[ev.severity])
         while fc.commander.reached:
             self._broadcast(M.MAVLink_mission_item_reached_message(fc.commander.reached.popleft()))
         for reply in self.missions.tick(now):
@@ -401,6 +420,9 @@ class GcsServer:
             fc.commander.gcs_lost()
         if self.signing is not None:
             self.signing.maybe_save(self.links, now)
+        if self.writer.errors != self._write_errors_told:
+            self._write_errors_told = self.writer.errors
+            self._statustext(f"Not saved: {self.writer.last_error}", M.MAV_SEVERITY_WARNING)
         if self.tlog is not None:
             self.tlog.maybe_flush(now)
 
@@ -416,6 +438,7 @@ class GcsServer:
     def close(self) -> None:
         if self.signing is not None:
             self.signing.save(self.links)
+        self.writer.close()  # what is submitted reaches the disk before the process ends
         for link in self.links:
             link.close()
         if self.tlog is not None:

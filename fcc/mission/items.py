@@ -8,22 +8,21 @@ with: the spec's codes, e.g. MAV_MISSION_INVALID_PARAM5_X for a latitude out of 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
+
+from hil_bridge.mavlink_policy import GLOBAL_FRAMES, TERRAIN_FRAMES
+from hil_bridge.mavlink_policy import RELATIVE_ALT_FRAMES as RELATIVE_ALT_FRAMES  # re-exported for the commander
 
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
 FENCE = mavlink.MAV_MISSION_TYPE_FENCE
 RALLY = mavlink.MAV_MISSION_TYPE_RALLY
 
-GLOBAL_FRAMES = frozenset({
-    mavlink.MAV_FRAME_GLOBAL,
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    mavlink.MAV_FRAME_GLOBAL_INT,
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-})
-# Frames whose z is relative to home rather than above mean sea level.
-RELATIVE_ALT_FRAMES = frozenset({mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT})
+# The frames flown: every global frame of the shared table but those above terrain (the FCC has no terrain model,
+# so a terrain-relative item is refused with MAV_MISSION_UNSUPPORTED_FRAME).
+FLOWN_FRAMES = GLOBAL_FRAMES - TERRAIN_FRAMES
 
 NAV_COMMANDS = frozenset({
     mavlink.MAV_CMD_NAV_WAYPOINT,
@@ -46,6 +45,8 @@ POLYGON_VERTICES = frozenset({
     mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
 })
 RALLY_COMMANDS = frozenset({mavlink.MAV_CMD_NAV_RALLY_POINT})
+FENCE_CIRCLE_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
+FENCE_POLYGON_EXCLUSION = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
 SUPPORTED = {MISSION: NAV_COMMANDS | DO_COMMANDS, FENCE: FENCE_COMMANDS, RALLY: RALLY_COMMANDS}
 # Commands without a position: their x, y, z are not checked.
 POSITIONLESS = frozenset({mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_CMD_DO_JUMP,
@@ -89,7 +90,7 @@ def validate_item(item: MissionItem, count: int) -> int:
     """The MAV_MISSION_RESULT for one item of a plan of ``count`` items (MAV_MISSION_ACCEPTED when good)."""
     if item.command not in SUPPORTED.get(item.mission_type, frozenset()):
         return mavlink.MAV_MISSION_UNSUPPORTED
-    if item.command not in POSITIONLESS and item.frame not in GLOBAL_FRAMES:
+    if item.command not in POSITIONLESS and item.frame not in FLOWN_FRAMES:
         return mavlink.MAV_MISSION_UNSUPPORTED_FRAME
     params = (item.param1, item.param2, item.param3, item.param4)
     for i, value in enumerate(params):
@@ -148,3 +149,49 @@ def validate_plan(items: tuple[MissionItem, ...]) -> tuple[int, int]:
         else:
             i += 1
     return mavlink.MAV_MISSION_ACCEPTED, -1
+
+
+# --- the fence's exclusion zones, decoded from their MAV_CMDs for the obstacle picture ------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class FenceCircle:
+    """An exclusion circle (MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION: param1 the radius, x/y the centre)."""
+
+    seq: int
+    lat_deg: float
+    lon_deg: float
+    radius_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class FencePolygon:
+    """An exclusion polygon (a run of MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION); ``seq`` of its first vertex."""
+
+    seq: int
+    vertices_lat_lon_deg: tuple[tuple[float, float], ...]
+
+
+FenceExclusion = FenceCircle | FencePolygon
+
+
+def fence_exclusions(items: Iterable[MissionItem]) -> tuple[FenceExclusion, ...]:
+    """The fence's exclusion zones in plan order: circles with a positive finite radius, polygons of three or more
+    vertices (a run as long as its first vertex's param1 says, else one item). Inclusion zones bound the flight
+    area and are not returned; neither is anything else."""
+    items = list(items)
+    out: list[FenceExclusion] = []
+    i = 0
+    while i < len(items):
+        it = items[i]
+        if it.command == FENCE_CIRCLE_EXCLUSION and math.isfinite(it.param1) and it.param1 > 0.0:
+            out.append(FenceCircle(it.seq, it.lat_deg, it.lon_deg, float(it.param1)))
+        elif it.command == FENCE_POLYGON_EXCLUSION:
+            count = int(it.param1) if math.isfinite(it.param1) and it.param1 >= 3 else 1
+            run = [v for v in items[i : i + count] if v.command == FENCE_POLYGON_EXCLUSION]
+            if len(run) >= 3:
+                out.append(FencePolygon(it.seq, tuple((v.lat_deg, v.lon_deg) for v in run)))
+            i += max(len(run), 1)
+            continue
+        i += 1
+    return tuple(out)
