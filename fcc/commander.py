@@ -34,6 +34,7 @@ from fcc.guidance import GuidanceParams, leg_guidance
 from fcc.mission import MissionItem, MissionSequencer
 from fcc.mission.items import NAV_COMMANDS, RELATIVE_ALT_FRAMES
 from fcc.nav_state import NavState
+from fcc.severity import Severity
 from hil_bridge.geo import GeoPoint, LocalFrame
 
 NE = tuple[float, float]
@@ -67,6 +68,7 @@ class CommanderParams:
     touchdown_s: float = 1.0
     gcs_failsafe_action: int = 2  # 0 none, 1 RTL always, 2 RTL unless in a mission
     guidance: GuidanceParams = GuidanceParams()
+    estimate_hold_s: float = 5.0  # HOLD this long on an untrusted estimate, then LAND (FS_EKF_HOLD_S)
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,6 +105,7 @@ class Commander:
         # Steering behaviours (fcc.avoidance), given by the flight computer: the avoider and the obstacle picture.
         self.avoider: Avoider | None = None
         self.picture: ObstacleSet | None = None
+        self._untrusted_since_usec: int | None = None  # the estimate failsafe (check_estimate)
 
     # --- inputs from the node ---------------------------------------------------------------------------------
     def say(self, text: str, severity: int = mavlink.MAV_SEVERITY_INFO) -> None:
@@ -244,6 +247,25 @@ class Commander:
             FlightMode.LAND, FlightMode.RTL
         ):  # fmt: skip
             self._enter(FlightMode.HOLD, "HIL link back: holding", mavlink.MAV_SEVERITY_WARNING)
+
+    # --- the estimate failsafe -------------------------------------------------------------------------------
+    def check_estimate(self, trusted: bool, now_usec: int) -> None:
+        """The estimator stopped trusting its estimate (repeated resets): HOLD at once; LAND if it has not
+        recovered after ``estimate_hold_s``. Recovery is announced; a landing under way goes on."""
+        airborne = self.armed and self.nav is not None and not self.nav.on_ground
+        if trusted:
+            if self._untrusted_since_usec is not None:
+                self._untrusted_since_usec = None
+                self.say("Estimate recovered", Severity.NOTICE)
+            return
+        if self._untrusted_since_usec is None:
+            self._untrusted_since_usec = now_usec
+            if airborne and self.mode not in (FlightMode.HOLD, FlightMode.LAND):
+                self._enter(FlightMode.HOLD, "Estimate diverged: holding", Severity.CRITICAL)
+            return
+        waited_s = (now_usec - self._untrusted_since_usec) * 1e-6
+        if airborne and self.mode != FlightMode.LAND and waited_s >= self.params.estimate_hold_s:
+            self._enter(FlightMode.LAND, "Estimate not recovered: landing", Severity.EMERGENCY)
 
     # --- the cycle --------------------------------------------------------------------------------------------
     def update(self, nav: NavState, gps_ok: bool, imu_failed: bool) -> ControlSetpoint | None:

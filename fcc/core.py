@@ -24,6 +24,7 @@ from fcc.commander import Commander, CommanderParams, FlightMode
 from fcc.control.controller import HeliController
 from fcc.control.setpoint import Actuators
 from fcc.estimation import Estimator
+from fcc.estimation.innovation import Trust
 from fcc.fcc_params import avoidance_params, commander_params, estimator_config, make_registry
 from fcc.mission import MissionItem
 from fcc.nav_state import NavState
@@ -124,6 +125,7 @@ class FlightComputer:
             return self._answer(sample.time_usec, IDLE)
         self.nav = nav
         cmd = self.commander
+        cmd.check_estimate(self.estimator.trust == Trust.TRUSTED, sample.time_usec)
         setpoint = cmd.update(nav, self.estimator.gps_ok(sample.time_usec), self.estimator.imu_failed)
         if cmd.armed and not self._was_armed:
             self.controller.reset()

@@ -13,6 +13,7 @@ from fcc.avoidance import ALL_SOURCES, AvoidanceParams
 from fcc.commander import CommanderParams
 from fcc.estimation import EstimatorConfig
 from fcc.estimation.inertial_nav import InertialNavGains
+from fcc.estimation.innovation import InnovationGates
 from fcc.guidance import GuidanceParams
 from fcc.params import ParamRegistry, ParamSpec
 
@@ -21,6 +22,7 @@ _G = GuidanceParams()
 _E = EstimatorConfig()
 _N = InertialNavGains()
 _A = AvoidanceParams()
+_I = InnovationGates()
 
 SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("NAV_SPEED_M_S", _C.cruise_speed_m_s, 0.5, 15.0, "m/s", "cruise speed along mission legs (u_max)"),
@@ -40,6 +42,9 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("FS_GCS_ACT", _C.gcs_failsafe_action, 0, 2, "", "GCS loss: 0 none, 1 RTL, 2 RTL unless mission",
               integer=True),  # fmt: skip
     ParamSpec("FS_GCS_TIMEOUT_S", 5.0, 1.0, 60.0, "s", "no GCS HEARTBEAT this long (wall clock): link lost"),
+    ParamSpec("FS_EKF_HOLD_S", _C.estimate_hold_s, 1.0, 60.0, "s", "untrusted estimate: HOLD this long, then LAND"),
+    ParamSpec("EKF_GATE_SD", _I.gate_sigma, 1.0, 20.0, "SD", "innovation gates, GPS and baro (EKF2_*_GATE)"),
+    ParamSpec("EKF_RESET_S", _I.reset_after_s, 0.2, 10.0, "s", "checks failing this long: reset to the sensor"),
     ParamSpec("FS_GPS_TIMEOUT_S", _E.gps_timeout_s, 0.2, 10.0, "s", "no valid GPS fix this long: GPS lost"),
     ParamSpec("EKF_GPS_DELAY_S", _N.gps_delay_s, 0.0, 0.5, "s", "GPS receiver latency"),
     ParamSpec("EKF_MAG_DECL_DEG", math.degrees(_E.declination_rad), -180.0, 180.0, "deg", "magnetic declination"),
@@ -79,6 +84,7 @@ def commander_params(r: ParamRegistry) -> CommanderParams:
         disarm_after_idle_s=r.get("COM_DISARM_S"),
         gcs_failsafe_action=int(r.get("FS_GCS_ACT")),
         guidance=guidance,
+        estimate_hold_s=r.get("FS_EKF_HOLD_S"),
     )
 
 
@@ -102,4 +108,5 @@ def estimator_config(r: ParamRegistry) -> EstimatorConfig:
         nav=replace(_N, gps_delay_s=r.get("EKF_GPS_DELAY_S")),
         declination_rad=math.radians(r.get("EKF_MAG_DECL_DEG")),
         gps_timeout_s=r.get("FS_GPS_TIMEOUT_S"),
+        gates=replace(_I, gate_sigma=r.get("EKF_GATE_SD"), reset_after_s=r.get("EKF_RESET_S")),
     )

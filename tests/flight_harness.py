@@ -49,17 +49,27 @@ class InProcessFlight:
     def step(self) -> None:
         commands: dict[int, ActuatorCommand] = {}
         for sysid, values in self.sim.outputs().items():
-            fc = self.fcs[sysid]
             for value in values:
-                if isinstance(value, SensorSample):
-                    commands[sysid] = fc.on_sensor(value)
-                elif isinstance(value, GpsFix):
-                    fc.on_gps(value)
-                elif isinstance(value, ObstacleScan):
-                    fc.on_obstacle_scan(value)
-                elif isinstance(value, TrafficReport):
-                    fc.on_traffic(value)
+                answer = self.deliver(sysid, value)
+                if answer is not None:
+                    commands[sysid] = answer
         self.sim.run_step(commands)
+        self.record()
+
+    def deliver(self, sysid: int, value: object) -> ActuatorCommand | None:
+        """One message from the plant to its FCC; the answer to a HIL_SENSOR."""
+        fc = self.fcs[sysid]
+        if isinstance(value, SensorSample):
+            return fc.on_sensor(value)
+        if isinstance(value, GpsFix):
+            fc.on_gps(value)
+        elif isinstance(value, ObstacleScan):
+            fc.on_obstacle_scan(value)
+        elif isinstance(value, TrafficReport):
+            fc.on_traffic(value)
+        return None
+
+    def record(self) -> None:
         for v in self.sim.vehicles:
             fc, rec = self.fcs[v.sysid], self.records[v.sysid]
             if fc.nav is None:
@@ -111,6 +121,45 @@ class InProcessFlight:
         ready = self.run_until(lambda: fc.estimator.converged and fc.commander.prearm_failure() is None, timeout_s)
         assert ready, f"not ready to arm: {fc.commander.prearm_failure() or 'estimator not converged'}"
         assert fc.arm() == mavlink.MAV_RESULT_ACCEPTED, list(fc.commander.events)
+
+
+class StarvedFlight(InProcessFlight):
+    """The FCC starved as on a loaded machine: its inputs held back in bursts (the plant flies on with the last
+    command), then delivered late at once, some HIL_SENSOR samples of each burst lost. Bursts start at random
+    (``bursts_per_s``), last ``burst_s`` (uniform range), from ``after_s`` of simulated time on; seeded."""
+
+    def __init__(self, scenario: Scenario, seed: int = 0, *, starve_seed: int = 7, bursts_per_s: float = 3.0,
+                 burst_s: tuple[float, float] = (0.05, 0.6), drop: float = 0.5, after_s: float = 8.0) -> None:
+        super().__init__(scenario, seed)
+        self.rng = np.random.default_rng(starve_seed)
+        self.bursts_per_s, self.burst_s, self.drop, self.after_s = bursts_per_s, burst_s, drop, after_s
+        self._held: list[tuple[int, object]] = []
+        self._burst_end_s: float | None = None
+        self.bursts = self.samples_late = self.samples_dropped = 0
+
+    def step(self) -> None:
+        now, dt = self.sim.time_s, self.sim.dt_s
+        if self._burst_end_s is None and now >= self.after_s and self.rng.random() < self.bursts_per_s * dt:
+            self._burst_end_s = now + self.rng.uniform(*self.burst_s)
+            self.bursts += 1
+        out = [(sysid, v) for sysid, values in self.sim.outputs().items() for v in values]
+        commands: dict[int, ActuatorCommand] = {}
+        if self._burst_end_s is not None:
+            self._held += out
+            if now < self._burst_end_s:
+                out = []
+            else:
+                out, self._held, self._burst_end_s = self._held, [], None
+                kept = [(s, v) for s, v in out if not (isinstance(v, SensorSample) and self.rng.random() < self.drop)]
+                self.samples_dropped += len(out) - len(kept)
+                self.samples_late += len(kept)
+                out = kept
+        for sysid, value in out:
+            answer = self.deliver(sysid, value)
+            if answer is not None:
+                commands[sysid] = answer
+        self.sim.run_step(commands)
+        self.record()
 
 
 def scenario_mission(f: InProcessFlight, sysid: int) -> tuple[MissionItem, ...]:

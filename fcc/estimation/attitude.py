@@ -51,6 +51,13 @@ def quat_rotate_inverse(q: Quat, v: Vec3) -> Vec3:
     return quat_rotate((w, -x, -y, -z), v)
 
 
+def quat_multiply(a: Quat, b: Quat) -> Quat:
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return (w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2)  # fmt: skip
+
+
 def quat_from_accel_mag(accel_frd: Vec3, mag_frd: Vec3, declination_rad: float = 0.0) -> Quat:
     """The attitude at rest: roll and pitch from gravity, yaw from the field's horizontal part."""
     ax, ay, az = accel_frd
@@ -85,6 +92,29 @@ class AttitudeFilter:
         self.gyro_bias_rad_s = (0.0, 0.0, 0.0)
         self.initialized = True
         self._boost_left_s = self.gains.boost_s
+
+    def align_tilt(self, accel_frd: Vec3, specific_force_ned: Vec3) -> None:
+        """Reset roll and pitch so the attitude maps the measured specific force onto ``specific_force_ned`` (the
+        one GPS acceleration predicts): the smallest rotation that does it, so heading is kept (the magnetometer
+        corrects what remains)."""
+        mx, my, mz = accel_frd
+        px, py, pz = quat_rotate_inverse(self.q, specific_force_ned)
+        m_n = math.sqrt(mx * mx + my * my + mz * mz)
+        p_n = math.sqrt(px * px + py * py + pz * pz)
+        if m_n < 1e-3 or p_n < 1e-3:
+            return
+        mx, my, mz, px, py, pz = mx / m_n, my / m_n, mz / m_n, px / p_n, py / p_n, pz / p_n
+        # r rotates the measured direction onto the predicted one (body axes): q r then maps measured to NED.
+        ax, ay, az = my * pz - mz * py, mz * px - mx * pz, mx * py - my * px
+        s = math.sqrt(ax * ax + ay * ay + az * az)
+        c = mx * px + my * py + mz * pz
+        if s < 1e-9:
+            return
+        half = 0.5 * math.atan2(s, c)
+        k = math.sin(half) / s
+        w1, x1, y1, z1 = quat_multiply(self.q, (math.cos(half), ax * k, ay * k, az * k))
+        n = 1.0 / math.sqrt(w1 * w1 + x1 * x1 + y1 * y1 + z1 * z1)
+        self.q = (w1 * n, x1 * n, y1 * n, z1 * n) if w1 >= 0.0 else (-w1 * n, -x1 * n, -y1 * n, -z1 * n)
 
     def update(
         self,

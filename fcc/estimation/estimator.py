@@ -14,8 +14,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fcc.estimation.attitude import AttitudeFilter, AttitudeGains, quat_rotate
-from fcc.estimation.inertial_nav import InertialNav, InertialNavGains
+from fcc.estimation.attitude import AttitudeFilter, AttitudeGains, quat_rotate, quat_rotate_inverse
+from fcc.estimation.inertial_nav import GRAVITY_M_S2, GpsInnovation, InertialNav, InertialNavGains
+from fcc.estimation.innovation import (
+    DivergenceMonitor,
+    FailTimer,
+    InnovationGates,
+    Trust,
+    angle_between_rad,
+    grown_variance,
+    innovation_test_ratio,
+)
 from fcc.nav_state import NavState
 from hil_bridge.contract import FIELD_ABS_PRESSURE, FIELD_ACCEL, FIELD_GYRO, FIELD_MAG, GpsFix, SensorSample
 from hil_bridge.geo import GeoPoint, LocalFrame
@@ -27,7 +36,11 @@ MAX_GYRO_RAD_S = math.radians(2000.0)
 MAX_MAG_GAUSS = 4.0
 PRESSURE_RANGE_HPA = (300.0, 1100.0)
 GPS_ACCEL_TAU_S = 0.3  # low-pass of the GPS-derived acceleration (velocity noise differentiated is loud)
-MAX_DT_S = 0.1  # a longer gap between samples is a restart of integration, not one step
+MAX_DT_S = 0.1  # corrections are applied over at most this much (a longer gap would overshoot the gains)
+# A gap up to this long (a starved process: samples late or lost) is integrated as one step; a longer one is a
+# restart of the attitude. Not re-initialising at shorter gaps matters in flight: a rotorcraft's accelerometer
+# reads the rotor's thrust, along the body's z axis whatever the tilt, so "level" is all it could say.
+MAX_GAP_S = 1.0
 LANDED_MAX_HEIGHT_M = 0.7  # above the start height: higher than this the vehicle is flying, however still
 
 
@@ -38,7 +51,7 @@ class EstimatorConfig:
     declination_rad: float = math.radians(4.5)  # the local field's declination (a parameter, as PX4's EKF2_MAG_DECL)
     imu_fail_after: int = 25  # consecutive rejected IMU samples: 0.1 s at 250 Hz
     gps_timeout_s: float = 1.0
-    gps_gate_m: float = 50.0  # a fix this far from the estimate is rejected (after the first)
+    gates: InnovationGates = InnovationGates()  # innovation checks and resets (fcc.estimation.innovation)
     converge_after_s: float = 3.0  # of clean IMU data and GPS before arming is allowed
     landed_after_s: float = 1.0
 
@@ -64,6 +77,12 @@ class Estimator:
 
     def reset(self) -> None:
         """Forget everything: at start, and when the plant signals a simulation reset."""
+        self.divergence = DivergenceMonitor(self.config.gates)
+        self._gps_pos_fail, self._gps_vel_fail = FailTimer(), FailTimer()
+        self._baro_fail, self._tilt_fail = FailTimer(), FailTimer()
+        self._gps_fused_usec: int | None = None
+        self._baro_fused_usec: int | None = None
+        self._pos_failed = self._vel_failed = False
         self.attitude = AttitudeFilter(self.config.attitude, self.config.declination_rad)
         self.nav = InertialNav(self.config.nav)
         self.counters = EstimatorCounters()
@@ -84,6 +103,11 @@ class Estimator:
         self._last_gps_velocity: tuple[int, tuple[float, float, float]] | None = None
 
     # --- health -------------------------------------------------------------------------------------------
+    @property
+    def trust(self) -> Trust:
+        """Whether the estimate can be trusted (innovation checks; fcc.estimation.innovation)."""
+        return self.divergence.trust
+
     def gps_ok(self, now_usec: int | None = None) -> bool:
         now = self.last_time_usec if now_usec is None else now_usec
         return (
@@ -123,7 +147,7 @@ class Estimator:
         if self._clean_since_usec is None:
             self._clean_since_usec = sample.time_usec
         has_mag = sample.fields_updated & FIELD_MAG == FIELD_MAG
-        if not self.attitude.initialized or dt > MAX_DT_S:
+        if not self.attitude.initialized or dt > MAX_GAP_S:
             self.attitude.initialize(sample.accel_frd_m_s2, sample.mag_frd_gauss)
             self._clean_since_usec = sample.time_usec
             dt = 0.0
@@ -135,8 +159,10 @@ class Estimator:
                 gps_accel, math.hypot(an, ae),
             )  # fmt: skip
             self.nav.predict(sample.time_usec, quat_rotate(self.attitude.q, sample.accel_frd_m_s2), dt)
+            self._check_tilt(sample)
         if sample.fields_updated & FIELD_ABS_PRESSURE:
-            self._fuse_baro(sample.pressure_alt_m, dt)
+            self._fuse_baro(sample.pressure_alt_m, sample.time_usec, min(dt, MAX_DT_S))
+        self.divergence.tick(sample.time_usec)
         state = NavState(
             time_usec=sample.time_usec,
             position_ned_m=tuple(self.nav.position_ned_m),  # type: ignore[arg-type]
@@ -165,17 +191,31 @@ class Estimator:
             return True
         self._update_gps_accel(fix)
         north, east, _ = self.frame.to_ned(GeoPoint(fix.lat_deg, fix.lon_deg, fix.alt_msl_m))
-        p = self.nav.position_ned_m
-        if math.hypot(north - p[0], east - p[1]) > self.config.gps_gate_m and self.gps_ok(fix.time_usec):
-            self.counters.gps_rejected += 1
-            return False
+        vn, ve = fix.velocity_ned_m_s[0], fix.velocity_ned_m_s[1]
         dt = 0.1 if self.last_gps_usec is None else min(max((fix.time_usec - self.last_gps_usec) * 1e-6, 0.0), 1.0)
-        if not self.gps_ok(fix.time_usec):  # after an outage, start again from the fix
-            self.nav.reset_horizontal(north, east, fix.velocity_ned_m_s[0], fix.velocity_ned_m_s[1])
-        else:
-            self.nav.correct_gps(fix.time_usec, north, east, fix.velocity_ned_m_s[0], fix.velocity_ned_m_s[1], dt)
+        outage = not self.gps_ok(fix.time_usec)
+        # The receiver is healthy whatever the checks say: a fix that fails them does not make GPS "lost".
         self.last_gps_usec = fix.time_usec
-        return True
+        if outage:  # after an outage, start again from the fix
+            self.nav.reset_horizontal(north, east, vn, ve)
+            self._gps_fused_usec = fix.time_usec
+            return True
+        innov = self.nav.gps_innovation(fix.time_usec, north, east, vn, ve)
+        if self._gps_checks_pass(fix, innov):
+            self.nav.correct_gps(innov, min(dt, MAX_DT_S))
+            self._gps_fused_usec = fix.time_usec
+            return True
+        self.counters.gps_rejected += 1
+        reset_after = self.config.gates.reset_after_s
+        pos_due = self._gps_pos_fail.update(True, fix.time_usec, reset_after) if self._pos_failed else False
+        vel_due = self._gps_vel_fail.update(True, fix.time_usec, reset_after) if self._vel_failed else False
+        if pos_due or vel_due:
+            self.nav.reset_horizontal(north, east, vn, ve)
+            self._gps_fused_usec = fix.time_usec
+            self._gps_pos_fail.clear()
+            self._gps_vel_fail.clear()
+            self.divergence.reset_done(fix.time_usec, "GPS position" if pos_due else "GPS velocity")
+        return False
 
     # --- internals ----------------------------------------------------------------------------------------
     def _update_gps_accel(self, fix: GpsFix) -> None:
@@ -199,15 +239,78 @@ class Estimator:
         if self.consecutive_imu_rejects >= self.config.imu_fail_after:
             self.imu_failed = True
 
-    def _fuse_baro(self, pressure_alt_m: float, dt_s: float) -> None:
+    def _gps_checks_pass(self, fix: GpsFix, innov: GpsInnovation) -> bool:
+        """Position and velocity against their gates (EKF2: the larger of the two axes' test ratios)."""
+        g = self.config.gates
+        since_s = 0.0 if self._gps_fused_usec is None else (fix.time_usec - self._gps_fused_usec) * 1e-6
+        pos_noise = max(g.gps_pos_noise_m, fix.eph_m or 0.0)
+        pos_var = pos_noise * pos_noise + grown_variance(g.pos_state_sigma_m, g.pos_growth_m_s, since_s)
+        vel_var = g.gps_vel_noise_m_s**2 + grown_variance(g.vel_state_sigma_m_s, g.vel_growth_m_s2, since_s)
+        pos_ratio = max(innovation_test_ratio(x, pos_var, g.gate_sigma) for x in (innov.north_m, innov.east_m))
+        vel_ratio = max(innovation_test_ratio(x, vel_var, g.gate_sigma) for x in (innov.vn_m_s, innov.ve_m_s))
+        c = self.divergence.counters
+        c.worst_gps_ratio = max(c.worst_gps_ratio, pos_ratio, vel_ratio)
+        self._pos_failed, self._vel_failed = pos_ratio > 1.0, vel_ratio > 1.0
+        c.gps_pos_failed += self._pos_failed
+        c.gps_vel_failed += self._vel_failed
+        if not self._pos_failed:
+            self._gps_pos_fail.clear()
+        if not self._vel_failed:
+            self._gps_vel_fail.clear()
+        if self._pos_failed or self._vel_failed:
+            self.divergence.failed(fix.time_usec)
+            return False
+        return True
+
+    def _check_tilt(self, sample: SensorSample) -> None:
+        """The measured specific force against the one GPS acceleration predicts through the attitude."""
+        if not (self.gps_ok(sample.time_usec) and self.nav.horizontal_initialized and self._last_gps_velocity):
+            return
+        g = self.config.gates
+        an, ae, ad = self._gps_accel_ned_m_s2
+        predicted_ned = (an, ae, ad - GRAVITY_M_S2)
+        predicted_frd = quat_rotate_inverse(self.attitude.q, predicted_ned)
+        failed = math.degrees(angle_between_rad(sample.accel_frd_m_s2, predicted_frd)) > g.tilt_gate_deg
+        if failed:
+            self.divergence.counters.tilt_failed += 1
+            self.divergence.failed(sample.time_usec)
+        if self._tilt_fail.update(failed, sample.time_usec, g.reset_after_s):
+            self.attitude.align_tilt(sample.accel_frd_m_s2, predicted_ned)
+            self._tilt_fail.clear()
+            self.divergence.reset_done(sample.time_usec, "tilt")
+
+    def _fuse_baro(self, pressure_alt_m: float, now_usec: int, dt_s: float) -> None:
         self._last_baro_alt_m = pressure_alt_m
         if self._baro_ref_alt_m is None:
             return
         down = -(pressure_alt_m - self._baro_ref_alt_m)
         if not self.nav.vertical_initialized:
             self.nav.reset_vertical(down)
-        elif dt_s > 0.0:
+            self._baro_fused_usec = now_usec
+            return
+        if dt_s <= 0.0:
+            return
+        g = self.config.gates
+        since_s = 0.0 if self._baro_fused_usec is None else (now_usec - self._baro_fused_usec) * 1e-6
+        var = g.baro_noise_m**2 + grown_variance(g.height_state_sigma_m, g.height_growth_m_s, since_s)
+        ratio = innovation_test_ratio(down - self.nav.position_ned_m[2], var, g.gate_sigma)
+        c = self.divergence.counters
+        c.worst_baro_ratio = max(c.worst_baro_ratio, ratio)
+        failed = ratio > 1.0
+        if not failed:
+            self._baro_fail.clear()
             self.nav.correct_height(down, dt_s)
+            self._baro_fused_usec = now_usec
+            return
+        c.baro_failed += 1
+        self.divergence.failed(now_usec)
+        if self._baro_fail.update(True, now_usec, g.reset_after_s):
+            vd = self._last_gps_velocity[1][2] if self._last_gps_velocity and self.gps_ok(now_usec) else \
+                self.nav.velocity_ned_m_s[2]
+            self.nav.reset_vertical(down, vd)
+            self._baro_fused_usec = now_usec
+            self._baro_fail.clear()
+            self.divergence.reset_done(now_usec, "baro")
 
     def _landed(self, now_usec: int) -> bool:
         v = self.nav.velocity_ned_m_s

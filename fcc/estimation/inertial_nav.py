@@ -27,6 +27,16 @@ class InertialNavGains:
     max_accel_bias_m_s2: float = 1.0
 
 
+@dataclass(frozen=True, slots=True)
+class GpsInnovation:
+    """A fix minus the estimate of the instant it describes: horizontal position and velocity."""
+
+    north_m: float
+    east_m: float
+    vn_m_s: float
+    ve_m_s: float
+
+
 def _gains(tau_s: float) -> tuple[float, float, float]:
     return 3.0 / tau_s, 3.0 / (tau_s * tau_s), 1.0 / (tau_s * tau_s * tau_s)
 
@@ -96,16 +106,20 @@ class InertialNav:
         p, v = self.position_ned_m, self.velocity_ned_m_s
         return (p[0], p[1], p[2]), (v[0], v[1], v[2])
 
-    def correct_gps(self, time_usec: int, north_m: float, east_m: float, vn: float, ve: float, dt_s: float) -> None:
-        """Fuse a horizontal GPS fix taken at ``time_usec`` (the sample's time; the delay is subtracted here)."""
+    def gps_innovation(self, time_usec: int, north_m: float, east_m: float, vn: float, ve: float) -> GpsInnovation:
+        """The fix taken at ``time_usec`` against the estimate of then (the receiver's delay subtracted)."""
+        then_p, then_v = self._state_at(time_usec - int(self.gains.gps_delay_s * 1e6))
+        return GpsInnovation(north_m - then_p[0], east_m - then_p[1], vn - then_v[0], ve - then_v[1])
+
+    def correct_gps(self, innovation: GpsInnovation, dt_s: float) -> None:
+        """Fuse a horizontal GPS fix, given as its innovation (``gps_innovation``)."""
         g = self.gains
-        then_p, then_v = self._state_at(time_usec - int(g.gps_delay_s * 1e6))
         k1, k2, k3 = self._h_gains
         p, v, b = self.position_ned_m, self.velocity_ned_m_s, self.accel_bias_ned_m_s2
         lim = g.max_accel_bias_m_s2
-        err_n, err_e = north_m - then_p[0], east_m - then_p[1]
+        err_n, err_e = innovation.north_m, innovation.east_m
         self.last_gps_innovation_m = (err_n * err_n + err_e * err_e) ** 0.5
-        for i, err, verr in ((0, err_n, vn - then_v[0]), (1, err_e, ve - then_v[1])):
+        for i, err, verr in ((0, err_n, innovation.vn_m_s), (1, err_e, innovation.ve_m_s)):
             p[i] += k1 * err * dt_s
             v[i] += k2 * err * dt_s + g.gps_velocity_gain * verr
             b[i] = min(max(b[i] + k3 * err * dt_s, -lim), lim)

@@ -32,6 +32,7 @@ from fcc.gcs_link.mission_protocol import MissionProtocol, Partner, Plan  # noqa
 from fcc.gcs_link.signing import LinkSigning  # noqa: E402
 from fcc.mission.items import FENCE, MISSION, RALLY  # noqa: E402
 from fcc.params import ParamError  # noqa: E402
+from fcc.severity import Severity  # noqa: E402
 from hil_bridge.geo import GeoPoint  # noqa: E402
 
 M = mavlink
@@ -387,7 +388,7 @@ class GcsServer:
                     self._send_to(i, msg)
         while fc.commander.events:
             ev = fc.commander.events.popleft()
-            self._statustext(ev.text, ev.severity)
+            self._statustext(ev.text, mav_severity(ev.severity))
         while fc.commander.reached:
             self._broadcast(M.MAVLink_mission_item_reached_message(fc.commander.reached.popleft()))
         for reply in self.missions.tick(now):
@@ -420,6 +421,19 @@ class GcsServer:
             link.close()
         if self.tlog is not None:
             self.tlog.close()
+
+
+_MAV_SEVERITY = {
+    Severity.EMERGENCY: mavlink.MAV_SEVERITY_EMERGENCY, Severity.ALERT: mavlink.MAV_SEVERITY_ALERT,
+    Severity.CRITICAL: mavlink.MAV_SEVERITY_CRITICAL, Severity.ERROR: mavlink.MAV_SEVERITY_ERROR,
+    Severity.WARNING: mavlink.MAV_SEVERITY_WARNING, Severity.NOTICE: mavlink.MAV_SEVERITY_NOTICE,
+    Severity.INFO: mavlink.MAV_SEVERITY_INFO, Severity.DEBUG: mavlink.MAV_SEVERITY_DEBUG,
+}  # fmt: skip
+
+
+def mav_severity(severity: int) -> int:
+    """The flight logic's Severity as MAV_SEVERITY (events still carrying a MAV_SEVERITY pass through)."""
+    return _MAV_SEVERITY[severity] if isinstance(severity, Severity) else severity
 
 
 def _parse_datagram(mav: mavlink.MAVLink, data: bytes) -> list[mavlink.MAVLink_message]:
