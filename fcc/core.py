@@ -7,6 +7,7 @@ process; ``fcc.node`` is the thin module that connects it to the HIL line and to
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from fcc.avoidance import (
@@ -34,12 +35,16 @@ from hil_bridge.lockstep import HilClock
 
 # Minimum collective, everything else centred: what a disarmed (or idling) helicopter's rotor is given.
 IDLE = Actuators(0.0, 0.0, 0.0, -1.0)
+MAX_SAMPLE_TIME_USEC = 2**53  # 285 years: a later HIL_SENSOR time is corrupt (and would overflow int64 maths)
+CLOCK_RESYNC_SAMPLES = 250  # 1 s at 250 Hz
 
 
 @dataclass
 class CycleCounters:
     cycles: int = 0
     sensor_rejected: int = 0  # HIL_SENSOR refused by the clock or the estimator
+    inputs_rejected: int = 0  # OBSTACLE_DISTANCE and ADSB_VEHICLE with impossible values
+    clock_resyncs: int = 0  # the clock re-adopted from the stream after a bad timestamp had pushed it ahead
 
 
 class FlightComputer:
@@ -54,6 +59,8 @@ class FlightComputer:
         self.last_output: Actuators = IDLE
         self._was_armed = False
         self._last_cycle_usec: int | None = None
+        self._refused_run = 0  # consecutive samples the clock refused, advancing among themselves
+        self._refused_last_usec: int | None = None
         self.last_gps: GpsFix | None = None  # the last fix received, for GPS_RAW_INT
         self.fence_items: tuple[MissionItem, ...] = ()  # the GCS's fence: its exclusion circles are known obstacles
         # The obstacle picture (docs/avoidance.md): rebuilt when one of its sources changes, not every cycle.
@@ -89,12 +96,18 @@ class FlightComputer:
         nav = self.nav
         if nav is None or not nav.position_valid:
             return
+        if not _scan_ok(scan):
+            self.counters.inputs_rejected += 1
+            return
         self.tracker.update(scan, (nav.position_ned_m[0], nav.position_ned_m[1]), nav.yaw_rad, nav.time_usec)
         self._rebuild_picture()
 
     def on_traffic(self, report: TrafficReport) -> None:
         """ADSB_VEHICLE: another RUAV or a transponder-equipped mover."""
         if self.estimator.frame is None or self.nav is None:
+            return
+        if not _traffic_ok(report):
+            self.counters.inputs_rejected += 1
             return
         self.traffic.update(report, self.estimator.frame, self.nav.time_usec)
         self._rebuild_picture()
@@ -112,6 +125,9 @@ class FlightComputer:
     def on_sensor(self, sample: SensorSample) -> ActuatorCommand:
         """One control cycle; the answer carries the sample's time (lockstep matches on it)."""
         self.counters.cycles += 1
+        if not self._sample_time_plausible(sample):
+            self.counters.sensor_rejected += 1
+            return self._answer(sample.time_usec, self.last_output)
         if sample.reset:
             self._last_cycle_usec = None  # time starts again
         if not self.clock.update(sample.time_usec, reset=sample.reset):
@@ -140,6 +156,28 @@ class FlightComputer:
         self.last_output = out
         return self._answer(sample.time_usec, out)
 
+    def _sample_time_plausible(self, sample: SensorSample) -> bool:
+        """A corrupt or hostile timestamp must not take the clock (found by tools/mavfuzz.py): times beyond any
+        run's are refused, and a clock pushed ahead by one such sample is re-adopted from the stream after
+        CLOCK_RESYNC_SAMPLES samples in a row that it refused but that advance among themselves (a restart)."""
+        if not 0 <= sample.time_usec <= MAX_SAMPLE_TIME_USEC:
+            return False
+        last = self.clock.time_usec
+        if sample.reset or last is None or sample.time_usec > last:
+            self._refused_run = 0
+            return True
+        prev = self._refused_last_usec
+        self._refused_last_usec = sample.time_usec
+        self._refused_run = self._refused_run + 1 if prev is not None and sample.time_usec > prev else 1
+        if self._refused_run < CLOCK_RESYNC_SAMPLES:
+            return True  # the clock refuses it and counts it, as before
+        self._refused_run = 0
+        self.counters.clock_resyncs += 1
+        self.clock.time_usec = None  # adopt this sample's time afresh
+        self.estimator.reset()
+        self._last_cycle_usec = None
+        return True
+
     def _answer(self, time_usec: int, out: Actuators) -> ActuatorCommand:
         return ActuatorCommand(
             time_usec=time_usec,
@@ -164,3 +202,23 @@ class FlightComputer:
     @property
     def mode(self) -> FlightMode:
         return self.commander.mode
+
+
+def _scan_ok(scan: ObstacleScan) -> bool:
+    """A range scan whose geometry is physical (a NaN distance is "unknown" and allowed; found by mavfuzz)."""
+    return (
+        math.isfinite(scan.increment_deg) and 0.0 < scan.increment_deg <= 360.0
+        and math.isfinite(scan.angle_offset_deg) and abs(scan.angle_offset_deg) <= 360.0
+        and math.isfinite(scan.max_distance_m) and 0.0 <= scan.min_distance_m < scan.max_distance_m
+        and not any(math.isinf(d) or d < 0.0 for d in scan.distances_m)
+    )  # fmt: skip
+
+
+def _traffic_ok(r: TrafficReport) -> bool:
+    """An ADS-B report of a place on Earth, moving at a possible speed (found by mavfuzz)."""
+    values = (r.lat_deg, r.lon_deg, r.course_rad, r.ground_speed_m_s, r.climb_rate_m_s)
+    return (
+        all(math.isfinite(v) for v in values)
+        and abs(r.lat_deg) <= 90.0 and abs(r.lon_deg) <= 180.0 and 0.0 <= r.ground_speed_m_s < 1000.0
+        and (math.isfinite(r.altitude_msl_m) or math.isnan(r.altitude_msl_m))
+    )  # fmt: skip
