@@ -20,6 +20,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from hil_bridge.contract import GpsFix
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
 from hil_bridge.serial_line import LinkClosed, VirtualSerialLine
@@ -45,6 +46,7 @@ class PlantOptions:
     truth_log_rate_hz: float = 50.0
     pause_at_s: float | None = None  # hold simulated time at this instant until SIGUSR1
     summary_json: Path | None = None  # the run's clearances, collisions and paths, written on exit
+    gps_outage_s: tuple[float, float] | None = None  # (start, duration) in simulated seconds: no HIL_GPS sent
 
 
 class PlantNode:
@@ -66,6 +68,17 @@ class PlantNode:
         self.missed_cycles: dict[int, int] = {}
         self._last_late_log: dict[int, float] = {}
         self.log = TruthLog(options.truth_log, options.truth_log_rate_hz) if options.truth_log else None
+        self.lost_links: dict[int, float] = {}  # sysid -> simulated time its link was lost
+        self.ground_contacts: list[tuple[int, float, float]] = []  # (sysid, t_s, vertical speed m/s down)
+        self._on_ground: dict[int, tuple[bool, float]] = {}  # sysid -> (on the ground, vertical speed)
+
+    def _outgoing(self, sim: Simulation) -> dict[int, list]:
+        """This step's messages to each FCC; no HIL_GPS inside the GPS outage (``--gps-outage``)."""
+        out = sim.outputs()
+        outage = self.options.gps_outage_s
+        if outage is not None and outage[0] <= sim.time_s < outage[0] + outage[1]:
+            out = {vid: [m for m in values if not isinstance(m, GpsFix)] for vid, values in out.items()}
+        return out
 
     def link_path(self, sysid: int) -> Path:
         return self.options.pty_dir / f"veh{sysid}"
@@ -91,7 +104,7 @@ class PlantNode:
                     time.sleep(delay)
             else:
                 t0 = time.monotonic() - sim.step_count * wall_step  # so freewheeling later resumes from now
-            report = server.step(sim.time_usec, sim.outputs(), wait=lockstep)
+            report = server.step(sim.time_usec, self._outgoing(sim), wait=lockstep)
             if not opt.lockstep:
                 self._count_missed(sim.time_usec - sim.step_usec)
             elif not self._restarted and len(server.connected) == len(server.endpoints):
@@ -106,6 +119,7 @@ class PlantNode:
                 self._log_late(vid)
             for vid in report.closed:
                 print(f"ruav-plant: veh{vid}: link closed", file=sys.stderr)
+            self._watch_links_and_ground(sim)
             if self.log is not None:
                 self.log.record(sim.truth())
             sim.run_step(commands)
@@ -146,6 +160,26 @@ class PlantNode:
                 last = state.last_answer
                 if last is None or last.time_usec < previous_step_usec:
                     self.missed_cycles[vid] = self.missed_cycles.get(vid, 0) + 1
+
+    def _watch_links_and_ground(self, sim: Simulation) -> None:
+        """Log a link lost (its FCC fell out of lockstep or hung up, after it had answered) and every ground
+        contact with its vertical speed, so a dead FCC's vehicle is seen to fall and hit (docs/reliability.md)."""
+        for vid, state in self.server.vehicles.items():
+            lost = state.closed or (state.last_answer is not None and not state.connected)
+            if lost and vid not in self.lost_links:
+                self.lost_links[vid] = sim.time_s
+                print(f"ruav-plant: veh{vid}: link lost at t={sim.time_s:.3f} s (no answers; holding its last "
+                      f"actuators)", file=sys.stderr, flush=True)  # fmt: skip
+            elif not lost and vid in self.lost_links and state.connected:
+                del self.lost_links[vid]
+                print(f"ruav-plant: veh{vid}: link back at t={sim.time_s:.3f} s", file=sys.stderr, flush=True)
+        for v in sim.vehicles:
+            was, vd_before = self._on_ground.get(v.sysid, (True, 0.0))
+            if v.state.on_ground and not was:  # the speed it hit with is the one of the step before
+                self.ground_contacts.append((v.sysid, sim.time_s, vd_before))
+                print(f"ruav-plant: veh{v.sysid}: ground contact at t={sim.time_s:.3f} s, {vd_before:.2f} m/s down",
+                      file=sys.stderr, flush=True)  # fmt: skip
+            self._on_ground[v.sysid] = (v.state.on_ground, v.state.velocity_ned_m_s[2])
 
     def _log_late(self, vid: int) -> None:
         now = time.monotonic()
@@ -190,6 +224,9 @@ class PlantNode:
                 "flight_time_s": round(v.airborne_s, 3),
                 "link": self.server.endpoints[v.sysid].stats.as_dict(),
                 "late_steps": self.server.vehicles[v.sysid].late_steps,
+                "link_lost_at_s": None if v.sysid not in self.lost_links else round(self.lost_links[v.sysid], 3),
+                "ground_contacts": [{"t_s": round(t, 3), "down_m_s": round(vd, 3)}
+                                    for sid, t, vd in self.ground_contacts if sid == v.sysid],
                 "fixed_inputs": v.fixed_inputs,
             })
         return {
@@ -228,6 +265,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--summary-json", type=Path, help="write the run's clearances, collisions and paths here on exit")
     p.add_argument("--pause-at-s", type=float, help="hold simulated time at this instant until SIGUSR1 (for a GCS "
                    "to set up missions at a deterministic instant)")
+    p.add_argument("--gps-outage", type=float, nargs=2, metavar=("START_S", "DURATION_S"),
+                   help="send no HIL_GPS from START_S for DURATION_S of simulated time (a GPS loss)")
     return p.parse_args(argv)
 
 
@@ -257,6 +296,7 @@ def main(argv: list[str] | None = None) -> int:
         pty_dir=args.pty_dir, lockstep=args.lockstep, rate_hz=args.rate_hz, baud=args.baud, paced=args.paced,
         seed=seed, duration_s=args.duration_s, answer_timeout_s=args.answer_timeout_s, truth_log=args.truth_log,
         pause_at_s=args.pause_at_s, summary_json=args.summary_json,
+        gps_outage_s=tuple(args.gps_outage) if args.gps_outage else None,
     )  # fmt: skip
     try:
         node = PlantNode(sim, options)

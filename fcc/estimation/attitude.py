@@ -124,12 +124,14 @@ class AttitudeFilter:
         dt_s: float,
         accel_ned_m_s2: Vec3 = (0.0, 0.0, 0.0),
         manoeuvre_m_s2: float = 0.0,
+        accel_weight: float = 1.0,
     ) -> Quat:
         """One step.
 
         ``accel_ned_m_s2`` is the vehicle's own acceleration, known independently of this filter (from GPS);
         ``manoeuvre_m_s2`` how hard it is manoeuvring now (the larger of that and the inertial navigation's own
-        acceleration), which scales the accelerometer's say down.
+        acceleration), which scales the accelerometer's say down; ``accel_weight`` scales it further (without GPS
+        there is no independent acceleration: a rotorcraft's accelerometer then reads "level" at any tilt).
         """
         g = self.gains
         q = self.q
@@ -153,7 +155,7 @@ class AttitudeFilter:
             if p_norm > 1e-3 and trust > 0.0:
                 mx_, my_, mz_ = ax / a_norm, ay / a_norm, az / a_norm
                 px, py, pz = px / p_norm, py / p_norm, pz / p_norm
-                k = g.accel_kp_rad_s * trust * boost
+                k = g.accel_kp_rad_s * trust * boost * accel_weight
                 # measured x predicted: the rotation that brings the prediction onto the measurement
                 ex += k * (my_ * pz - mz_ * py)
                 ey += k * (mz_ * px - mx_ * pz)

@@ -41,6 +41,7 @@ MAX_DT_S = 0.1  # corrections are applied over at most this much (a longer gap w
 # restart of the attitude. Not re-initialising at shorter gaps matters in flight: a rotorcraft's accelerometer
 # reads the rotor's thrust, along the body's z axis whatever the tilt, so "level" is all it could say.
 MAX_GAP_S = 1.0
+GPS_LOST_ACCEL_WEIGHT = 0.1  # the accelerometer's share in roll and pitch while GPS is lost (a 10 s time constant)
 LANDED_MAX_HEIGHT_M = 0.7  # above the start height: higher than this the vehicle is flying, however still
 
 
@@ -152,11 +153,15 @@ class Estimator:
             self._clean_since_usec = sample.time_usec
             dt = 0.0
         if dt > 0.0:
-            gps_accel = self._gps_accel_ned_m_s2 if self.gps_ok(sample.time_usec) else (0.0, 0.0, 0.0)
+            gps_ok = self.gps_ok(sample.time_usec)
+            gps_accel = self._gps_accel_ned_m_s2 if gps_ok else (0.0, 0.0, 0.0)
             an, ae, _ = self.nav.accel_ned_m_s2
+            # GPS lost after it was had (in flight, typically): roll and pitch from the gyro, the accelerometer's
+            # say cut to GPS_LOST_ACCEL_WEIGHT, for it cannot tell a tilt held to brake from level.
+            weight = GPS_LOST_ACCEL_WEIGHT if self.nav.horizontal_initialized and not gps_ok else 1.0
             self.attitude.update(
                 sample.gyro_frd_rad_s, sample.accel_frd_m_s2, sample.mag_frd_gauss if has_mag else None, dt,
-                gps_accel, math.hypot(an, ae),
+                gps_accel, math.hypot(an, ae), weight,
             )  # fmt: skip
             self.nav.predict(sample.time_usec, quat_rotate(self.attitude.q, sample.accel_frd_m_s2), dt)
             self._check_tilt(sample)

@@ -1,0 +1,179 @@
+"""Faults in flight, as processes over ptys (docs/reliability.md): GPS lost for 10 s mid-mission, an FCC killed
+(SIGKILL) mid-mission. A ruav-plant in lockstep, one ruav-fcc per vehicle, driven through the gcs library as
+ruav-sim drives them (missions set up while the plant holds simulated time, then released)."""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gcs
+from gcs import items as it
+from plant.truth_log import load_truth_log
+from tests.gcs.helpers import free_udp_port
+
+pytestmark = pytest.mark.hil
+LAT, LON = 47.397742, 8.545594  # the plant's default home
+SETUP_AT_S = 6.0
+M_PER_DEG_LAT = 111_195.0
+
+
+def north_of(lat: float, metres: float) -> float:
+    return lat + metres / M_PER_DEG_LAT
+
+
+class Bench:
+    """ruav-plant (held at SETUP_AT_S until released) and one ruav-fcc per vehicle, each with a tlog."""
+
+    def __init__(self, tmp: Path, vehicles: int, *plant_args: str) -> None:
+        self.tmp = tmp
+        self.truth = tmp / "truth.npz"
+        self.summary = tmp / "plant_summary.json"
+        self.plant = subprocess.Popen(
+            [sys.executable, "-m", "plant", "--pty-dir", str(tmp), "--vehicles", str(vehicles), "--truth-log",
+             str(self.truth), "--summary-json", str(self.summary), "--pause-at-s", str(SETUP_AT_S), *plant_args],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+        deadline = time.monotonic() + 30
+        while not all((tmp / f"veh{s}").exists() for s in range(1, vehicles + 1)):
+            assert self.plant.poll() is None and time.monotonic() < deadline, "the plant never made its ptys"
+            time.sleep(0.05)
+        self.fccs: dict[int, subprocess.Popen[str]] = {}
+        self.links: dict[int, gcs.Link] = {}
+        self.texts: dict[int, gcs.link.Subscription] = {}
+        for s in range(1, vehicles + 1):
+            port = free_udp_port()
+            self.fccs[s] = subprocess.Popen(
+                [sys.executable, "-m", "fcc", "--hil", str(tmp / f"veh{s}"), "--sysid", str(s), "--gcs",
+                 f"udpout:127.0.0.1:{port}", "--tlog", str(tmp / f"veh{s}.tlog")],
+                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+            self.links[s] = gcs.connect(f"udpin:127.0.0.1:{port}")
+            self.texts[s] = self.links[s].subscribe_types(["STATUSTEXT"], s)
+        self.vehicles = {s: link.wait_vehicle(s, timeout_s=30.0) for s, link in self.links.items()}
+        self.seen: dict[int, list[str]] = {s: [] for s in self.vehicles}
+
+    def status_texts(self, sysid: int) -> list[str]:
+        while (m := self.texts[sysid].get(0.0)) is not None:
+            self.seen[sysid].append(m.text)
+        return self.seen[sysid]
+
+    def fly(self, missions: dict[int, tuple]) -> None:
+        for s, items in missions.items():
+            v = self.vehicles[s]
+            v.upload_mission(items)
+            deadline = time.monotonic() + 60
+            while not v.command_long(400, 1).accepted:  # MAV_CMD_COMPONENT_ARM_DISARM, until pre-arm checks pass
+                assert time.monotonic() < deadline, "never armed"
+                time.sleep(0.5)
+            assert v.start_mission().accepted
+        self.plant.send_signal(signal.SIGUSR1)
+
+    def wait(self, done, timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not done():
+            assert time.monotonic() < deadline, f"timed out: {what}"
+            assert self.plant.poll() is None, "the plant died"
+            time.sleep(0.1)
+
+    def close(self) -> dict[str, tuple[int | None, str, str]]:
+        out = {}
+        for link in self.links.values():
+            link.close()
+        for name, p in [("plant", self.plant), *((f"fcc{s}", p) for s, p in self.fccs.items())]:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+            try:
+                o, e = p.communicate(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                o, e = p.communicate()
+            out[name] = (p.returncode, o, e)
+        return out
+
+
+def out_and_back(s: int, metres: float = 60.0, east_m: float = 0.0) -> tuple:
+    lon = LON + east_m / (M_PER_DEG_LAT * math.cos(math.radians(LAT)))
+    return (it.takeoff(10.0, LAT, lon), it.waypoint(north_of(LAT, metres), lon, 10.0), it.waypoint(LAT, lon, 10.0),
+            it.land(LAT, lon))  # fmt: skip
+
+
+GPS_LOST_AT_S, GPS_LOST_FOR_S = 25.0, 10.0
+# From where GPS was lost, while it is lost and until touchdown: 1 s before the loss is declared
+# (FS_GPS_TIMEOUT_S) and the braking from 5 m/s make about 10 m; the inertial velocity drifts up to ~1 m/s in 10 s
+# without GPS (the complementary filter has no covariance to hold a bias estimate steady), about 10 m more.
+GPS_LOSS_MAX_DRIFT_M = 30.0
+
+
+def test_gps_lost_for_10_s_lands_without_flying_away(tmp_path: Path) -> None:
+    """Documented failsafe (docs/fcc.md): GPS lost in flight -> LAND, holding zero horizontal velocity; when GPS
+    comes back the landing goes on, at the point where it began."""
+    bench = Bench(tmp_path, 1, "--gps-outage", str(GPS_LOST_AT_S), str(GPS_LOST_FOR_S))
+    try:
+        bench.fly({1: out_and_back(1)})
+        v = bench.vehicles[1]
+        bench.wait(lambda: "GPS lost: landing" in bench.status_texts(1), 180, "the GPS failsafe")
+        bench.wait(lambda: not v.state.armed, 180, "the landing")
+        texts = bench.status_texts(1)
+    finally:
+        results = bench.close()
+    assert "Traceback" not in results["fcc1"][2] + results["plant"][2]
+    assert "Landed: disarmed" in texts and "Mission complete" not in texts, texts
+    truth = load_truth_log(bench.truth)
+    t, ne = truth["time_s"], np.stack([truth["north_m"], truth["east_m"]], axis=1)
+    lost = np.searchsorted(t, GPS_LOST_AT_S)
+    after = (t >= GPS_LOST_AT_S) & (truth["on_ground"] == 0.0)
+    drift = np.linalg.norm(ne[after] - ne[lost], axis=1)
+    landed_at = ne[np.argmax((t > GPS_LOST_AT_S) & (truth["on_ground"] == 1.0))]
+    print(f"\n  GPS lost at {GPS_LOST_AT_S} s for {GPS_LOST_FOR_S} s: worst drift {drift.max():.1f} m from the point "
+          f"of loss, touchdown {np.linalg.norm(landed_at - ne[lost]):.1f} m from it")  # fmt: skip
+    assert drift.max() < GPS_LOSS_MAX_DRIFT_M
+    assert truth["down_m"][after].max() <= 0.0 + 1e-9, "never below the ground"
+
+
+def test_fcc_killed_mid_mission_the_other_completes_and_the_logs_survive(tmp_path: Path) -> None:
+    """One of two FCCs SIGKILLed while its vehicle cruises: the plant goes on (the dead FCC falls out of lockstep
+    after 10 unanswered steps and its vehicle flies on its last actuators), the other vehicle completes its
+    mission, the plant logs the lost link and the dead vehicle's ground contact, and the killed FCC's tlog reads
+    to within about a second of its death."""
+    from pymavlink import mavutil
+
+    bench = Bench(tmp_path, 2)
+    try:
+        east2 = 10.0  # the default scenario's spacing
+        bench.fly({1: out_and_back(1, 60.0), 2: out_and_back(2, -60.0, east_m=east2)})
+        v1, v2 = bench.vehicles[1], bench.vehicles[2]
+        bench.wait(lambda: (v1.state.mission.last_reached or -1) >= 0, 120, "veh1's take-off")
+        time.sleep(1.0)  # cruising now
+        killed_at = time.time()
+        bench.fccs[1].send_signal(signal.SIGKILL)
+        bench.fccs[1].wait(timeout=10)
+        bench.wait(lambda: v2.state.mission.last_reached == 3 and not v2.state.armed, 300, "veh2's mission")
+        time.sleep(3.0)  # the dead vehicle's fall goes on meanwhile
+    finally:
+        results = bench.close()
+    assert "Traceback" not in results["plant"][2] + results["fcc2"][2]
+    summary = json.loads(bench.summary.read_text())
+    by = {v["sysid"]: v for v in summary["vehicles"]}
+    print(f"\n  veh1 link lost at {by[1]['link_lost_at_s']} s, ground contacts {by[1]['ground_contacts']}; veh2 "
+          f"collisions {by[2]['collisions']}")  # fmt: skip
+    assert by[1]["link_lost_at_s"] is not None and by[2]["link_lost_at_s"] is None, "the summary names the lost link"
+    assert "veh1: link lost" in results["plant"][2]
+    assert by[2]["collisions"] == 0
+    lost_at = by[1]["link_lost_at_s"]
+    assert [c for c in by[1]["ground_contacts"] if c["t_s"] > lost_at], "the dead vehicle's impact is logged"
+    # The killed FCC's tlog: every record parses, and the last is within the flush interval (+ slack) of the kill.
+    tlog = mavutil.mavlink_connection(str(tmp_path / "veh1.tlog"))
+    last_t, n = 0.0, 0
+    while (m := tlog.recv_match()) is not None:
+        last_t, n = m._timestamp, n + 1
+    print(f"  veh1 tlog: {n} messages, the last {killed_at - last_t:.2f} s before the kill")
+    assert n > 100 and killed_at - last_t < 2.0
+    truth = load_truth_log(bench.truth)
+    assert truth["time_s"][truth["sysid"] == 1].max() > lost_at, "the truth log goes on past the kill"
