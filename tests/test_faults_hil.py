@@ -177,3 +177,35 @@ def test_fcc_killed_mid_mission_the_other_completes_and_the_logs_survive(tmp_pat
     assert n > 100 and killed_at - last_t < 2.0
     truth = load_truth_log(bench.truth)
     assert truth["time_s"][truth["sysid"] == 1].max() > lost_at, "the truth log goes on past the kill"
+
+
+def test_gcs_lost_returns_home_and_a_returning_gcs_sees_it(tmp_path: Path) -> None:
+    """Documented failsafe (docs/fcc.md): no GCS HEARTBEAT for FS_GCS_TIMEOUT_S (5 s, wall clock) after one was
+    seen -> FS_GCS_ACT (default 2: RTL unless flying a mission). A vehicle hovering after its take-off returns;
+    a GCS that connects again on the same port sees it (and its STATUSTEXT is in the tlog)."""
+    from pymavlink import mavutil
+
+    bench = Bench(tmp_path, 1)
+    try:
+        v = bench.vehicles[1]
+        deadline = time.monotonic() + 60
+        while not v.command_long(400, 1).accepted:
+            assert time.monotonic() < deadline, "never armed"
+            time.sleep(0.5)
+        bench.plant.send_signal(signal.SIGUSR1)
+        assert v.takeoff(8.0).accepted
+        bench.wait(lambda: v.state.mode_name == "HOLD", 120, "the hover after take-off")
+        port = bench.links[1].conn.port.getsockname()[1]
+        bench.links[1].close()  # the GCS goes away: no more HEARTBEATs
+        time.sleep(5.0 + 3.0)  # FS_GCS_TIMEOUT_S and some
+        bench.links[1] = gcs.connect(f"udpin:127.0.0.1:{port}")
+        back = bench.links[1].wait_vehicle(1, timeout_s=10.0)
+        seen = back.wait(lambda s: s.mode_name in ("RTL", "LAND") or not s.armed, 30.0, "the failsafe's mode")
+        print(f"\n  after the GCS came back: {seen.mode_name}, armed {seen.armed}")
+    finally:
+        bench.close()
+    tlog = mavutil.mavlink_connection(str(tmp_path / "veh1.tlog"))
+    texts = []
+    while (m := tlog.recv_match(type="STATUSTEXT")) is not None:
+        texts.append(m.text)
+    assert "GCS link lost: returning" in texts, texts
