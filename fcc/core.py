@@ -130,6 +130,8 @@ class FlightComputer:
             return self._answer(sample.time_usec, self.last_output)
         if sample.reset:
             self._last_cycle_usec = None  # time starts again
+            if self.commander.armed:  # a new simulation (a new plant on the line): what was flying is gone
+                self.commander.disarm(force=True)
         if not self.clock.update(sample.time_usec, reset=sample.reset):
             self.counters.sensor_rejected += 1
             return self._answer(sample.time_usec, self.last_output)

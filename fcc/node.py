@@ -14,6 +14,7 @@ import signal
 import sys
 import time
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -29,13 +30,21 @@ from hil_bridge.serial_line import DeviceError, LinkClosed, open_serial_device
 
 DEFAULT_GCS = "udpout:127.0.0.1:14550"  # where QGroundControl listens
 HIL_SILENT_S = 1.0  # no HIL_SENSOR for this long (wall clock): the HIL link is reported unhealthy
+HIL_REOPEN_EVERY_S = 1.0  # a hung-up HIL device is tried again this often
 
 
 class FccNode:
-    def __init__(self, fc: FlightComputer, hil: MavEndpoint, gcs: GcsServer) -> None:
+    def __init__(self, fc: FlightComputer, hil: MavEndpoint, gcs: GcsServer,
+                 reopen_hil: Callable[[], MavEndpoint] | None = None) -> None:  # fmt: skip
         self.fc = fc
         self.hil = hil
         self.gcs = gcs
+        # A hung-up HIL line (the plant died) is reopened every HIL_REOPEN_EVERY_S with this, while the GCS links
+        # are served on: a new plant on the same path resynchronises through its reset bit.
+        self.reopen_hil = reopen_hil
+        self.hil_open = True
+        self.hil_hang_ups = 0
+        self._next_reopen_s = 0.0
         self.stop_requested = False
         self._last_hil_s = time.monotonic()
         self._next_heartbeat_s = 0.0
@@ -46,16 +55,44 @@ class FccNode:
         self.stop_requested = True
 
     def run(self, duration_s: float | None = None) -> None:
-        fds = [self.hil.fileno(), *self.gcs.filenos()]
         end = None if duration_s is None else time.monotonic() + duration_s
         while not self.stop_requested and (end is None or time.monotonic() < end):
+            hil_fd = self.hil.fileno() if self.hil_open else None
+            fds = [*([hil_fd] if hil_fd is not None else []), *self.gcs.filenos()]
             ready, _, _ = select.select(fds, [], [], 0.02)
             now = time.monotonic()
-            if self.hil.fileno() in ready:
-                self._hil_messages(now)
-            if len(ready) > (self.hil.fileno() in ready):
+            try:
+                if hil_fd in ready:
+                    self._hil_messages(now)
+                if self.hil_open:
+                    self._heartbeat_to_plant(now)
+            except LinkClosed as exc:
+                self._hil_closed(exc, now)
+            if len(ready) > (hil_fd in ready):
                 self.gcs.poll(now)
+            if not self.hil_open:
+                self._try_reopen(now)
             self._housekeeping(now)
+
+    def _hil_closed(self, exc: LinkClosed, now: float) -> None:
+        if self.reopen_hil is None:
+            raise exc
+        self.hil_open = False
+        self.hil_hang_ups += 1
+        self._next_reopen_s = now + HIL_REOPEN_EVERY_S
+        print(f"ruav-fcc: HIL link closed ({exc}); reopening every {HIL_REOPEN_EVERY_S:g} s", file=sys.stderr,
+              flush=True)  # fmt: skip
+
+    def _try_reopen(self, now: float) -> None:
+        if self.reopen_hil is None or now < self._next_reopen_s:
+            return
+        self._next_reopen_s = now + HIL_REOPEN_EVERY_S
+        try:
+            self.hil = self.reopen_hil()
+        except DeviceError:
+            return
+        self.hil_open = True
+        print(f"ruav-fcc: HIL link reopened ({self.hil.name})", file=sys.stderr, flush=True)
 
     def _hil_messages(self, now: float) -> None:
         fc = self.fc
@@ -82,11 +119,13 @@ class FccNode:
             self.hil_silences += 1
             self.fc.commander.say("HIL link silent: no sensor data", mavlink.MAV_SEVERITY_CRITICAL)
         self.gcs.hil_ok = hil_ok
+        self.gcs.tick(now)
+
+    def _heartbeat_to_plant(self, now: float) -> None:
         if now >= self._next_heartbeat_s:
             self._next_heartbeat_s = now + 1.0
             self.hil.send(mavlink.MAVLink_heartbeat_message(
                 mavlink.MAV_TYPE_HELICOPTER, mavlink.MAV_AUTOPILOT_GENERIC, 0, 0, mavlink.MAV_STATE_ACTIVE, 3))
-        self.gcs.tick(now)
 
     def summary(self) -> str:
         fc, st = self.fc, self.hil.stats
@@ -99,7 +138,8 @@ class FccNode:
         return (
             f"ruav-fcc: {fc.counters.cycles} cycles, sim {fc.time_usec * 1e-6:.2f} s, {cycle}mode {fc.mode.name}, "
             f"armed {fc.commander.armed}; hil rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} "
-            f"gaps {st.seq_gaps}; rejected imu {est.imu_rejected} gps {est.gps_rejected} time {est.time_rejected}; "
+            f"gaps {st.seq_gaps}; hang-ups {self.hil_hang_ups}; rejected imu {est.imu_rejected} gps "
+            f"{est.gps_rejected} time {est.time_rejected}; divergences {fc.estimator.divergence.counters.resets}; "
             f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}"
         )
 
@@ -116,6 +156,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--signing-key", type=Path, metavar="FILE",
                    help="MAVLink 2 signing on every GCS link: 32 raw bytes, 64 hex digits or a passphrase; unsigned "
                         "messages bar HEARTBEAT/RADIO_STATUS are dropped; timestamps kept in FILE.timestamps")
+    p.add_argument("--hil-reopen", action="store_true",
+                   help="when the HIL line hangs up (the plant died), stay up and reopen --hil every second (default: "
+                        "exit, which is how ruav-sim's runs end)")
     p.add_argument("--duration-s", type=float, help="stop after this many wall-clock seconds")
     return p.parse_args(argv)
 
@@ -155,7 +198,11 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ValueError) as exc:
         print(f"ruav-fcc: cannot open a GCS link: {exc}", file=sys.stderr)
         return 2
-    node = FccNode(fc, MavEndpoint(line, args.sysid, COMPONENT_ID), gcs)
+    def reopen() -> MavEndpoint:
+        return MavEndpoint(open_serial_device(args.hil, args.baud), args.sysid, COMPONENT_ID)
+
+    node = FccNode(fc, MavEndpoint(line, args.sysid, COMPONENT_ID), gcs,
+                   reopen_hil=reopen if args.hil_reopen else None)  # fmt: skip
     signal.signal(signal.SIGINT, node.request_stop)
     signal.signal(signal.SIGTERM, node.request_stop)
     try:
@@ -164,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"ruav-fcc: HIL link closed ({exc})", file=sys.stderr)
     finally:
         gcs.close()
-        line.close()
+        node.hil.close()
     print(node.summary(), flush=True)
     return 0
 

@@ -33,14 +33,12 @@ def north_of(lat: float, metres: float) -> float:
 class Bench:
     """ruav-plant (held at SETUP_AT_S until released) and one ruav-fcc per vehicle, each with a tlog."""
 
-    def __init__(self, tmp: Path, vehicles: int, *plant_args: str) -> None:
+    def __init__(self, tmp: Path, vehicles: int, *plant_args: str, fcc_args: tuple[str, ...] = ()) -> None:
         self.tmp = tmp
         self.truth = tmp / "truth.npz"
         self.summary = tmp / "plant_summary.json"
-        self.plant = subprocess.Popen(
-            [sys.executable, "-m", "plant", "--pty-dir", str(tmp), "--vehicles", str(vehicles), "--truth-log",
-             str(self.truth), "--summary-json", str(self.summary), "--pause-at-s", str(SETUP_AT_S), *plant_args],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+        self.n = vehicles
+        self.plant = self.start_plant("--pause-at-s", str(SETUP_AT_S), *plant_args)
         deadline = time.monotonic() + 30
         while not all((tmp / f"veh{s}").exists() for s in range(1, vehicles + 1)):
             assert self.plant.poll() is None and time.monotonic() < deadline, "the plant never made its ptys"
@@ -52,12 +50,18 @@ class Bench:
             port = free_udp_port()
             self.fccs[s] = subprocess.Popen(
                 [sys.executable, "-m", "fcc", "--hil", str(tmp / f"veh{s}"), "--sysid", str(s), "--gcs",
-                 f"udpout:127.0.0.1:{port}", "--tlog", str(tmp / f"veh{s}.tlog")],
+                 f"udpout:127.0.0.1:{port}", "--tlog", str(tmp / f"veh{s}.tlog"), *fcc_args],
                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
             self.links[s] = gcs.connect(f"udpin:127.0.0.1:{port}")
             self.texts[s] = self.links[s].subscribe_types(["STATUSTEXT"], s)
         self.vehicles = {s: link.wait_vehicle(s, timeout_s=30.0) for s, link in self.links.items()}
         self.seen: dict[int, list[str]] = {s: [] for s in self.vehicles}
+
+    def start_plant(self, *args: str) -> subprocess.Popen[str]:
+        return subprocess.Popen(
+            [sys.executable, "-m", "plant", "--pty-dir", str(self.tmp), "--vehicles", str(self.n), "--truth-log",
+             str(self.truth), "--summary-json", str(self.summary), *args],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
 
     def status_texts(self, sysid: int) -> list[str]:
         while (m := self.texts[sysid].get(0.0)) is not None:
@@ -209,3 +213,44 @@ def test_gcs_lost_returns_home_and_a_returning_gcs_sees_it(tmp_path: Path) -> No
     while (m := tlog.recv_match(type="STATUSTEXT")) is not None:
         texts.append(m.text)
     assert "GCS link lost: returning" in texts, texts
+
+
+def arm_when_ready(v: gcs.Vehicle, timeout_s: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not v.command_long(400, 1).accepted:  # MAV_CMD_COMPONENT_ARM_DISARM, until pre-arm checks pass
+        assert time.monotonic() < deadline, "never armed"
+        time.sleep(0.5)
+
+
+def test_plant_killed_fcc_stays_up_and_flies_again_on_a_new_plant(tmp_path: Path) -> None:
+    """ruav-fcc --hil-reopen: the plant SIGKILLed under a hovering vehicle; the HIL-silent failsafe trips (its
+    STATUSTEXT), the FCC stays up and keeps answering its GCS; a new plant on the same line resynchronises it
+    through the reset bit (the FCC disarms: a new simulation), and it flies again after re-arming."""
+    bench = Bench(tmp_path, 1, fcc_args=("--hil-reopen",))
+    try:
+        v = bench.vehicles[1]
+        arm_when_ready(v)
+        bench.plant.send_signal(signal.SIGUSR1)
+        assert v.takeoff(6.0).accepted
+        bench.wait(lambda: v.state.mode_name == "HOLD", 120, "the hover")
+        bench.plant.send_signal(signal.SIGKILL)
+        bench.plant.wait(timeout=10)
+        deadline = time.monotonic() + 20
+        while "HIL link silent: no sensor data" not in bench.status_texts(1):
+            assert time.monotonic() < deadline, bench.status_texts(1)
+            time.sleep(0.2)
+        time.sleep(2.0)
+        assert bench.fccs[1].poll() is None, "the FCC stays up"
+        assert v.command_long(512, 148).result is not None, "and answers its GCS"  # REQUEST_MESSAGE AUTOPILOT_VERSION
+        bench.plant = bench.start_plant()
+        v.wait(lambda s: not s.armed, 60, "the disarm on the new simulation's reset")
+        arm_when_ready(v)
+        assert v.takeoff(6.0).accepted
+        bench.wait(lambda: v.state.mode_name == "HOLD" and (v.state.position.relative_alt_m or 0) > 5.0, 120,
+                   "the new take-off")  # fmt: skip
+        texts = bench.status_texts(1)
+    finally:
+        results = bench.close()
+    assert "Traceback" not in results["fcc1"][2] + results["plant"][2]
+    assert "HIL link closed" in results["fcc1"][2] and "HIL link reopened" in results["fcc1"][2]
+    assert texts.count("Armed") == 2, texts
