@@ -93,7 +93,9 @@ class PlantNode:
         t0 = time.monotonic()
         wall_step = sim.dt_s
         while not self.stop_requested and (end_usec is None or sim.time_usec <= end_usec):
-            if pause_usec is not None and sim.time_usec >= pause_usec:
+            # In lockstep the pause is an instant of the run proper (after the restart): a freewheeling start
+            # that reaches it first (slow FCCs on a loaded machine) must not use it up.
+            if pause_usec is not None and sim.time_usec >= pause_usec and (self._restarted or not opt.lockstep):
                 pause_usec = None
                 self._pause()
                 t0 = time.monotonic() - sim.step_count * wall_step

@@ -233,8 +233,11 @@ def test_plant_killed_fcc_stays_up_and_flies_again_on_a_new_plant(tmp_path: Path
         bench.plant.send_signal(signal.SIGUSR1)
         assert v.takeoff(6.0).accepted
         bench.wait(lambda: v.state.mode_name == "HOLD", 120, "the hover")
+        alt_before_kill = v.state.position.relative_alt_m
         bench.plant.send_signal(signal.SIGKILL)
         bench.plant.wait(timeout=10)
+        left = load_truth_log(bench.truth)  # what the killed plant left: numpy reads it, up to its last second
+        assert left["time_s"].size > 100 and -left["down_m"][-1] > 0.5 * alt_before_kill, "the hover is in it"
         deadline = time.monotonic() + 20
         while "HIL link silent: no sensor data" not in bench.status_texts(1):
             assert time.monotonic() < deadline, bench.status_texts(1)
