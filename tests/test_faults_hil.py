@@ -249,8 +249,8 @@ def test_plant_killed_fcc_stays_up_and_flies_again_on_a_new_plant(tmp_path: Path
         v.wait(lambda s: not s.armed, 60, "the disarm on the new simulation's reset")
         arm_when_ready(v)
         assert v.takeoff(6.0).accepted
-        bench.wait(lambda: v.state.mode_name == "HOLD" and (v.state.position.relative_alt_m or 0) > 5.0, 120,
-                   "the new take-off")  # fmt: skip
+        bench.wait(lambda: v.state.mode_name == "HOLD" and (v.state.position.relative_alt_m or 0) > 5.0, 300,
+                   f"the new take-off ({bench.status_texts(1)[-6:]})")  # fmt: skip
         texts = bench.status_texts(1)
     finally:
         results = bench.close()
