@@ -207,12 +207,13 @@ class FlightComputer:
 
 
 def _scan_ok(scan: ObstacleScan) -> bool:
-    """A range scan whose geometry is physical (a NaN distance is "unknown" and allowed; found by mavfuzz)."""
+    """A range scan whose geometry is physical (found by mavfuzz); a distance may be NaN ("unknown") or +inf
+    ("nothing within range", as the contract decodes it), never negative."""
     return (
         math.isfinite(scan.increment_deg) and 0.0 < scan.increment_deg <= 360.0
         and math.isfinite(scan.angle_offset_deg) and abs(scan.angle_offset_deg) <= 360.0
         and math.isfinite(scan.max_distance_m) and 0.0 <= scan.min_distance_m < scan.max_distance_m
-        and not any(math.isinf(d) or d < 0.0 for d in scan.distances_m)
+        and not any(d < 0.0 for d in scan.distances_m)
     )  # fmt: skip
 
 

@@ -50,8 +50,9 @@ def test_impossible_scans_and_traffic_are_refused() -> None:
     scan = ObstacleScan(time_usec=1, distances_m=(5.0,) * 72)
     assert not _scan_ok(replace(scan, increment_deg=math.inf))
     assert _scan_ok(scan) and _scan_ok(replace(scan, distances_m=(math.nan,) * 72)), "NaN is 'unknown'"
+    assert _scan_ok(replace(scan, distances_m=(math.inf,) * 72)), "inf is 'nothing within range'"
     for bad in (replace(scan, increment_deg=math.nan), replace(scan, angle_offset_deg=math.inf),
-                replace(scan, max_distance_m=-1.0), replace(scan, distances_m=(math.inf,) * 72)):  # fmt: skip
+                replace(scan, max_distance_m=-1.0), replace(scan, distances_m=(-1.0,) * 72)):  # fmt: skip
         assert not _scan_ok(bad)
     t = TrafficReport(icao_address=1, lat_deg=47.0, lon_deg=8.0, altitude_msl_m=500.0, course_rad=0.0,
                       ground_speed_m_s=5.0)  # fmt: skip
