@@ -34,6 +34,7 @@ from fcc.guidance import GuidanceParams, leg_guidance
 from fcc.mission import MissionItem, MissionSequencer
 from fcc.mission.items import NAV_COMMANDS, RELATIVE_ALT_FRAMES
 from fcc.nav_state import NavState
+from fcc.severity import Severity
 from hil_bridge.geo import GeoPoint, LocalFrame
 from hil_bridge.mavlink_policy import FlightMode  # the modes' table, shared with the gcs library
 
@@ -59,6 +60,7 @@ class CommanderParams:
     touchdown_s: float = 1.0
     gcs_failsafe_action: int = 2  # 0 none, 1 RTL always, 2 RTL unless in a mission
     guidance: GuidanceParams = GuidanceParams()
+    estimate_hold_s: float = 5.0  # HOLD this long on an untrusted estimate, then LAND (FS_EKF_HOLD_S)
 
 
 class CommandResult(Enum):
@@ -67,15 +69,6 @@ class CommandResult(Enum):
     ACCEPTED = "accepted"
     DENIED = "denied"  # not now, and not until something changes (not armed, no mission, bad value)
     TEMPORARILY_REJECTED = "temporarily rejected"  # busy: try again shortly
-
-
-class Severity(Enum):
-    """How much an event matters to whoever flies the vehicle; the GCS endpoint maps it to MAV_SEVERITY."""
-
-    EMERGENCY = "emergency"
-    CRITICAL = "critical"
-    WARNING = "warning"
-    INFO = "info"
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,6 +106,7 @@ class Commander:
         # obstacle picture.
         self.avoider: AvoiderProtocol | None = None
         self.picture: ObstacleSet | None = None
+        self._untrusted_since_usec: int | None = None  # the estimate failsafe (check_estimate)
 
     # --- inputs from the node ---------------------------------------------------------------------------------
     def say(self, text: str, severity: Severity = Severity.INFO) -> None:
@@ -138,6 +132,7 @@ class Commander:
         self.gps_ok = self.imu_failed = False
         self._hold_point = self._leg_start = self._target_down = self._land_point = None
         self._loiter_until_usec = self._idle_since_usec = self._touchdown_since_usec = None
+        self._untrusted_since_usec = None
         self._takeoff_then_mission = False
         self._rtl_phase = ""
         self._dt_s = 0.0
@@ -273,6 +268,25 @@ class Commander:
             FlightMode.LAND, FlightMode.RTL
         ):  # fmt: skip
             self._enter(FlightMode.HOLD, "HIL link back: holding", Severity.WARNING)
+
+    # --- the estimate failsafe -------------------------------------------------------------------------------
+    def check_estimate(self, trusted: bool, now_usec: int) -> None:
+        """The estimator stopped trusting its estimate (repeated resets): HOLD at once; LAND if it has not
+        recovered after ``estimate_hold_s``. Recovery is announced; a landing under way goes on."""
+        airborne = self.armed and self.nav is not None and not self.nav.on_ground
+        if trusted:
+            if self._untrusted_since_usec is not None:
+                self._untrusted_since_usec = None
+                self.say("Estimate recovered", Severity.NOTICE)
+            return
+        if self._untrusted_since_usec is None:
+            self._untrusted_since_usec = now_usec
+            if airborne and self.mode not in (FlightMode.HOLD, FlightMode.LAND):
+                self._enter(FlightMode.HOLD, "Estimate diverged: holding", Severity.CRITICAL)
+            return
+        waited_s = (now_usec - self._untrusted_since_usec) * 1e-6
+        if airborne and self.mode != FlightMode.LAND and waited_s >= self.params.estimate_hold_s:
+            self._enter(FlightMode.LAND, "Estimate not recovered: landing", Severity.EMERGENCY)
 
     # --- the cycle --------------------------------------------------------------------------------------------
     def update(self, nav: NavState, gps_ok: bool, imu_failed: bool) -> ControlSetpoint | None:

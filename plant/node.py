@@ -20,6 +20,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from hil_bridge.contract import GpsFix
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
 from hil_bridge.serial_line import LinkClosed, VirtualSerialLine
@@ -48,6 +49,7 @@ class PlantOptions:
     pause_at_s: float | None = None  # hold simulated time at this instant until SIGUSR1
     summary_json: Path | None = None  # the run's clearances, collisions and paths, written on exit
     flightgear: FlightGearConfig | None = None  # live FlightGear output (docs/flightgear.md)
+    gps_outage_s: tuple[float, float] | None = None  # (start, duration) in simulated seconds: no HIL_GPS sent
 
 
 class PlantNode:
@@ -76,6 +78,17 @@ class PlantNode:
         self.log = TruthLog(options.truth_log, options.truth_log_rate_hz) if options.truth_log else None
         self.flightgear = (FlightGearSender(options.flightgear, sim.frame, [v.sysid for v in sim.vehicles])
                            if options.flightgear else None)  # fmt: skip
+        self.lost_links: dict[int, float] = {}  # sysid -> simulated time its link was lost
+        self.ground_contacts: list[tuple[int, float, float]] = []  # (sysid, t_s, vertical speed m/s down)
+        self._on_ground: dict[int, tuple[bool, float]] = {}  # sysid -> (on the ground, vertical speed)
+
+    def _outgoing(self, sim: Simulation) -> dict[int, list]:
+        """This step's messages to each FCC; no HIL_GPS inside the GPS outage (``--gps-outage``)."""
+        out = sim.outputs()
+        outage = self.options.gps_outage_s
+        if outage is not None and outage[0] <= sim.time_s < outage[0] + outage[1]:
+            out = {vid: [m for m in values if not isinstance(m, GpsFix)] for vid, values in out.items()}
+        return out
 
     def link_path(self, sysid: int) -> Path:
         return self.options.pty_dir / f"veh{sysid}"
@@ -91,7 +104,9 @@ class PlantNode:
         wall_step = sim.dt_s
         self.flight_started_wall_s, self.flight_started_cpu_s = t0, time.process_time()  # until a set-up pause
         while not self.stop_requested and (end_usec is None or sim.time_usec <= end_usec):
-            if pause_usec is not None and sim.time_usec >= pause_usec:
+            # In lockstep the pause is an instant of the run proper (after the restart): a freewheeling start
+            # that reaches it first (slow FCCs on a loaded machine) must not use it up.
+            if pause_usec is not None and sim.time_usec >= pause_usec and (self._restarted or not opt.lockstep):
                 pause_usec = None
                 self._pause()
                 t0 = time.monotonic() - sim.step_count * wall_step
@@ -106,7 +121,7 @@ class PlantNode:
                 started_late = delay < -wall_step
             else:
                 t0 = time.monotonic() - sim.step_count * wall_step  # so freewheeling later resumes from now
-            report = server.step(sim.time_usec, sim.outputs(), wait=lockstep)
+            report = server.step(sim.time_usec, self._outgoing(sim), wait=lockstep)
             if not opt.lockstep:
                 self._count_missed(sim.time_usec - sim.step_usec, started_late)
             elif not self._restarted and len(server.connected) == len(server.endpoints):
@@ -121,6 +136,7 @@ class PlantNode:
                 self._log_late(vid)
             for vid in report.closed:
                 print(f"ruav-plant: veh{vid}: link closed", file=sys.stderr)
+            self._watch_links_and_ground(sim)
             if self.log is not None:
                 self.log.record(sim.truth())
             if self.flightgear is not None and self.flightgear.wants_snapshot:
@@ -169,6 +185,26 @@ class PlantNode:
                     self.missed_cycles[vid] = self.missed_cycles.get(vid, 0) + 1
                 if missed or started_late:
                     self.missed_deadlines[vid] = self.missed_deadlines.get(vid, 0) + 1
+
+    def _watch_links_and_ground(self, sim: Simulation) -> None:
+        """Log a link lost (its FCC fell out of lockstep or hung up, after it had answered) and every ground
+        contact with its vertical speed, so a dead FCC's vehicle is seen to fall and hit (docs/reliability.md)."""
+        for vid, state in self.server.vehicles.items():
+            lost = state.closed or (state.last_answer is not None and not state.connected)
+            if lost and vid not in self.lost_links:
+                self.lost_links[vid] = sim.time_s
+                print(f"ruav-plant: veh{vid}: link lost at t={sim.time_s:.3f} s (no answers; holding its last "
+                      f"actuators)", file=sys.stderr, flush=True)  # fmt: skip
+            elif not lost and vid in self.lost_links and state.connected:
+                del self.lost_links[vid]
+                print(f"ruav-plant: veh{vid}: link back at t={sim.time_s:.3f} s", file=sys.stderr, flush=True)
+        for v in sim.vehicles:
+            was, vd_before = self._on_ground.get(v.sysid, (True, 0.0))
+            if v.state.on_ground and not was:  # the speed it hit with is the one of the step before
+                self.ground_contacts.append((v.sysid, sim.time_s, vd_before))
+                print(f"ruav-plant: veh{v.sysid}: ground contact at t={sim.time_s:.3f} s, {vd_before:.2f} m/s down",
+                      file=sys.stderr, flush=True)  # fmt: skip
+            self._on_ground[v.sysid] = (v.state.on_ground, v.state.velocity_ned_m_s[2])
 
     def _log_late(self, vid: int) -> None:
         now = time.monotonic()
@@ -219,6 +255,9 @@ class PlantNode:
                 "late_steps": self.server.vehicles[v.sysid].late_steps,
                 "late_answers": self.server.vehicles[v.sysid].late_answers,
                 "missed_deadlines": self.missed_deadlines.get(v.sysid, 0),
+                "link_lost_at_s": None if v.sysid not in self.lost_links else round(self.lost_links[v.sysid], 3),
+                "ground_contacts": [{"t_s": round(t, 3), "down_m_s": round(vd, 3)}
+                                    for sid, t, vd in self.ground_contacts if sid == v.sysid],
                 "fixed_inputs": v.fixed_inputs,
             })
         return {
@@ -277,6 +316,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     # --- wind (issue 14; docs/plant-world.md): override the scenario's [world] wind
     p.add_argument("--wind", metavar="SPEED@FROM_DEG", help="steady wind, m/s from a direction (e.g. 5@270)")
     p.add_argument("--turbulence", metavar="LEVEL", help="Dryden turbulence: none, light, moderate or severe")
+    p.add_argument("--gps-outage", type=float, nargs=2, metavar=("START_S", "DURATION_S"),
+                   help="send no HIL_GPS from START_S for DURATION_S of simulated time (a GPS loss)")
     return p.parse_args(argv)
 
 
@@ -308,6 +349,7 @@ def main(argv: list[str] | None = None) -> int:
         pty_dir=args.pty_dir, lockstep=args.lockstep, rate_hz=args.rate_hz, baud=args.baud, paced=args.paced,
         seed=seed, duration_s=args.duration_s, answer_timeout_s=args.answer_timeout_s, truth_log=args.truth_log,
         pause_at_s=args.pause_at_s, summary_json=args.summary_json, flightgear=flightgear_config(args),
+        gps_outage_s=tuple(args.gps_outage) if args.gps_outage else None,
     )  # fmt: skip
     try:
         node = PlantNode(sim, options)

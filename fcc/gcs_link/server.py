@@ -23,7 +23,7 @@ from pathlib import Path
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
-from fcc.commander import CommandResult, FlightMode, Severity
+from fcc.commander import CommandResult, FlightMode
 from fcc.core import FlightComputer
 from fcc.gcs_link import telemetry
 from fcc.gcs_link.mission_protocol import MissionProtocol, Partner, Plan
@@ -31,6 +31,7 @@ from fcc.gcs_link.persist import BackgroundWriter
 from fcc.gcs_link.signing import LinkSigning
 from fcc.mission.items import FENCE, MISSION, RALLY
 from fcc.params import ParamError
+from fcc.severity import Severity
 from hil_bridge import mavlink_policy  # MAVLink 2, the dialect
 from hil_bridge.geo import GeoPoint
 
@@ -52,11 +53,11 @@ MAV_RESULT_OF = {
     CommandResult.TEMPORARILY_REJECTED: M.MAV_RESULT_TEMPORARILY_REJECTED,
 }
 MAV_SEVERITY_OF = {
-    Severity.EMERGENCY: M.MAV_SEVERITY_EMERGENCY,
-    Severity.CRITICAL: M.MAV_SEVERITY_CRITICAL,
-    Severity.WARNING: M.MAV_SEVERITY_WARNING,
-    Severity.INFO: M.MAV_SEVERITY_INFO,
-}
+    Severity.EMERGENCY: M.MAV_SEVERITY_EMERGENCY, Severity.ALERT: M.MAV_SEVERITY_ALERT,
+    Severity.CRITICAL: M.MAV_SEVERITY_CRITICAL, Severity.ERROR: M.MAV_SEVERITY_ERROR,
+    Severity.WARNING: M.MAV_SEVERITY_WARNING, Severity.NOTICE: M.MAV_SEVERITY_NOTICE,
+    Severity.INFO: M.MAV_SEVERITY_INFO, Severity.DEBUG: M.MAV_SEVERITY_DEBUG,
+}  # fmt: skip
 
 
 class TlogWriter:
@@ -443,6 +444,7 @@ class GcsServer:
             link.close()
         if self.tlog is not None:
             self.tlog.close()
+
 
 
 def _parse_datagram(mav: mavlink.MAVLink, data: bytes) -> list[mavlink.MAVLink_message]:
