@@ -19,6 +19,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from fcc.avoidance import AvoiderProtocol, algorithm_code
+from fcc.commander import CommandResult
 from fcc.core import FlightComputer
 from fcc.mission import MissionItem
 from gcs import items as gi
@@ -136,9 +137,9 @@ def _setup(fc: FlightComputer, mission: tuple[MissionItem, ...], fence: tuple[Mi
     fc.set_fence(fence)
     if fc.commander.avoider is not None:
         fc.commander.avoider = TimedAvoider(fc.commander.avoider, costs)
-    if fc.arm() != mavlink.MAV_RESULT_ACCEPTED:
+    if fc.arm() != CommandResult.ACCEPTED:
         raise RuntimeError(f"refused to arm: {fc.commander.prearm_failure() or 'estimator not converged'}")
-    if fc.commander.start_mission() != mavlink.MAV_RESULT_ACCEPTED:
+    if fc.commander.start_mission() != CommandResult.ACCEPTED:
         raise RuntimeError("refused the mission")
 
 

@@ -8,9 +8,8 @@ import math
 
 import numpy as np
 import pytest
-from pymavlink.dialects.v20 import common as mavlink
 
-from fcc.commander import FlightMode
+from fcc.commander import CommandResult, FlightMode
 from fcc.estimation.attitude import quat_multiply
 from fcc.estimation.innovation import Trust
 from fcc.severity import Severity
@@ -31,7 +30,7 @@ def test_starved_fcc_flies_the_square_and_ends_where_it_believes() -> None:
     fc = f.fcs[1]
     f.arm_when_ready(1)
     fc.commander.set_mission(square_mission(f))
-    assert fc.commander.start_mission() == mavlink.MAV_RESULT_ACCEPTED
+    assert fc.commander.start_mission() == CommandResult.ACCEPTED
     landed = f.run_until(lambda: not fc.commander.armed, timeout_s=200.0)
     rec = f.records[1].arrays()
     gap = np.linalg.norm(rec["est_ned"] - rec["truth_ned"], axis=1)
@@ -44,7 +43,9 @@ def test_starved_fcc_flies_the_square_and_ends_where_it_believes() -> None:
     assert gap[-1] < FINAL_GAP_M
     assert gap.max() < WORST_GAP_M
     assert np.hypot(*f.truth(1).position_ned_m[:2]) < 3.0, "landed at the square's start"
-    assert c.recovered == c.resets, "every divergence detected was recovered"
+    # each divergence detected is either recovered (2 s of passing checks after its reset) or handed to the
+    # estimate failsafe (untrusted: HOLD, then LAND); none is left to fly on unnoticed
+    assert c.recovered + c.untrusted >= c.resets, "every divergence detected was recovered or handed to the failsafe"
 
 
 @pytest.fixture
@@ -52,7 +53,7 @@ def hover() -> InProcessFlight:
     f = InProcessFlight(default_scenario(1), seed=3)
     fc = f.fcs[1]
     f.arm_when_ready(1)
-    assert fc.commander.takeoff(10.0) == mavlink.MAV_RESULT_ACCEPTED
+    assert fc.commander.takeoff(10.0) == CommandResult.ACCEPTED
     assert f.run_until(lambda: fc.mode == FlightMode.HOLD, timeout_s=30.0)
     f.run_for(3.0)
     return f

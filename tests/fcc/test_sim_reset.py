@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from fcc.commander import CommandResult
 from fcc.core import FlightComputer
 from fcc.mission import MissionItem
 from hil_bridge.contract import ActuatorCommand, GpsFix, HilValue, ObstacleScan, SensorSample, TrafficReport
@@ -63,8 +64,8 @@ def test_after_a_reset_an_fcc_that_ran_before_answers_like_a_fresh_one() -> None
         if not started and ran_before.estimator.converged and ran_before.commander.prearm_failure() is None:
             for fc in (ran_before, fresh):
                 fc.commander.set_mission(mission(sim))
-                assert fc.arm() == mavlink.MAV_RESULT_ACCEPTED
-                assert fc.commander.start_mission() == mavlink.MAV_RESULT_ACCEPTED
+                assert fc.arm() == CommandResult.ACCEPTED
+                assert fc.commander.start_mission() == CommandResult.ACCEPTED
             started = True
     assert started
     assert ran_before.commander.frame is ran_before.estimator.frame  # the new run's origin, not the earlier one's

@@ -11,9 +11,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from pymavlink.dialects.v20 import common as mavlink
 
-from fcc.commander import FlightMode
+from fcc.commander import CommandResult, FlightMode
 from plant.scenario import Scenario, default_scenario
 from plant.sensors import SensorParams
 from plant.wind import WindConfig
@@ -33,7 +32,7 @@ def test_hover_60_s_in_5_m_s_wind_with_light_turbulence() -> None:
     fc = f.fcs[1]
     f.arm_when_ready(1)
     start_ne = np.array(f.truth(1).position_ned_m[:2])
-    assert fc.commander.takeoff(10.0) == mavlink.MAV_RESULT_ACCEPTED
+    assert fc.commander.takeoff(10.0) == CommandResult.ACCEPTED
     assert f.run_until(lambda: fc.mode == FlightMode.HOLD, timeout_s=40.0), "take-off never completed"
     f.run_for(5.0)
     first = len(f.records[1].t_s)
@@ -54,7 +53,7 @@ def windy_square() -> InProcessFlight:
     fc = f.fcs[1]
     f.arm_when_ready(1)
     fc.commander.set_mission(square_mission(f))
-    assert fc.commander.start_mission() == mavlink.MAV_RESULT_ACCEPTED
+    assert fc.commander.start_mission() == CommandResult.ACCEPTED
     landed = f.run_until(lambda: not fc.commander.armed, timeout_s=200.0)
     assert landed, f"still {fc.mode.name} after 200 s: {[e.text for e in fc.commander.events]}"
     return f
@@ -97,11 +96,11 @@ def test_take_off_and_land_in_8_m_s_wind() -> None:
             touchdown.append(prev[0].velocity_ned_m_s)
         prev[0] = s
 
-    assert fc.commander.takeoff(10.0) == mavlink.MAV_RESULT_ACCEPTED
+    assert fc.commander.takeoff(10.0) == CommandResult.ACCEPTED
     assert f.run_until(lambda: watch() or fc.mode == FlightMode.HOLD, timeout_s=40.0)
     f.run_for(5.0)
     prev[0] = v.state
-    assert fc.commander.set_mode(FlightMode.LAND) == mavlink.MAV_RESULT_ACCEPTED
+    assert fc.commander.set_mode(FlightMode.LAND) == CommandResult.ACCEPTED
     assert f.run_until(lambda: watch() or not fc.commander.armed, timeout_s=60.0), "never landed and disarmed"
     assert len(touchdown) == 1, "one touchdown, no bounce"
     vd = touchdown[0][2]
