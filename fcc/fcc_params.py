@@ -63,6 +63,15 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("OA_MARGIN_M", _A.safety_margin_m, 0.0, 10.0, "m", "safety margin around the vehicle (every OA_ALGO)"),
     ParamSpec("OA_LAT_GAIN", _A.lateral_gain_1_s, 0.0, 5.0, "1/s", "lateral force L_f (m) to speed (m/s)"),
     ParamSpec("OA_ADSB_RAD_M", 0.775, 0.1, 50.0, "m", "radius assumed for an ADS-B target"),
+    # the steering behaviours beyond the paper (docs/avoidance.md; OA_ALGO 4 `paper` flies without them)
+    ParamSpec("OA_ROW_FRAC", _A.right_of_way_fraction, 0.0, 1.0, "",
+              "a mover with |C_y| below this x E_br is passed right (right of way)"),  # fmt: skip
+    ParamSpec("OA_COMMIT_S", _A.side_commit_s, 0.0, 60.0, "s", "keep the last side this long for the next obstacle"),
+    ParamSpec("OA_MAXTURN_DEG", _A.max_turn_deg, 30.0, 180.0, "deg",
+              "largest turn off the desired course; beyond it the vehicle slows"),  # fmt: skip
+    ParamSpec("OA_DEADLOCK_S", _A.deadlock_s, 0.5, 60.0, "s", "braked this long with both sides blocked: creep on"),
+    ParamSpec("OA_CREEP_M_S", _A.creep_speed_m_s, 0.1, 5.0, "m/s", "speed of the deadlock breaker's creep"),
+    ParamSpec("OA_RECIP", _A.reciprocity, 0.3, 1.0, "", "share of the avoidance taken against ADS-B traffic"),
 )
 
 
@@ -102,6 +111,12 @@ def avoidance_params(r: ParamRegistry) -> AvoidanceParams:
         safety_margin_m=r.get("OA_MARGIN_M"),
         lateral_gain_1_s=r.get("OA_LAT_GAIN"),
         max_speed_m_s=r.get("NAV_SPEED_M_S"),
+        right_of_way_fraction=r.get("OA_ROW_FRAC"),
+        side_commit_s=r.get("OA_COMMIT_S"),
+        max_turn_deg=r.get("OA_MAXTURN_DEG"),
+        deadlock_s=r.get("OA_DEADLOCK_S"),
+        creep_speed_m_s=r.get("OA_CREEP_M_S"),
+        reciprocity=r.get("OA_RECIP"),
     )
 
 
@@ -115,7 +130,7 @@ def avoider_params(r: ParamRegistry) -> AvoiderParams:
         return ApfParams(sources=sources, safety_margin_m=margin, max_speed_m_s=vmax)
     if name == "orca":
         return OrcaParams(sources=sources, safety_margin_m=margin, max_speed_m_s=vmax)
-    return avoidance_params(r)
+    return replace(avoidance_params(r), paper=name == "paper")
 
 
 def estimator_config(r: ParamRegistry) -> EstimatorConfig:

@@ -12,6 +12,7 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")  # files only: no display on a CI machine
+import matplotlib.colors  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -26,6 +27,17 @@ def euler_deg(truth: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.
     pitch = np.degrees(np.arcsin(np.clip(2 * (w * y - z * x), -1, 1)))
     yaw = np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
     return roll, pitch, yaw
+
+
+LEGEND_MAX = 6  # more vehicles than this: no legend box over the plot, each track labelled at its start
+
+
+def vehicle_colors(n: int) -> list[tuple[float, float, float, float]]:
+    """One colour per vehicle from a colour map, all distinct however many (the default cycle repeats after ten)."""
+    if n <= 10:
+        return [matplotlib.colors.to_rgba(f"C{i}") for i in range(n)]
+    cmap = matplotlib.colormaps["turbo"]
+    return [cmap(0.05 + 0.9 * i / (n - 1)) for i in range(n)]
 
 
 def trajectories(truth: dict[str, np.ndarray], scenario: Scenario, path: Path) -> None:
@@ -44,40 +56,62 @@ def trajectories(truth: dict[str, np.ndarray], scenario: Scenario, path: Path) -
     for c, r, moving in zip(movers.centers_ne_m, movers.radii_m, movers.moving, strict=True):
         if moving:
             ax.add_patch(plt.Circle((c[1], c[0]), r, color="tab:purple", alpha=0.4))
-    for i, spec in enumerate(scenario.vehicles):
+    colors = vehicle_colors(len(scenario.vehicles))
+    many = len(scenario.vehicles) > LEGEND_MAX
+    for spec, color in zip(scenario.vehicles, colors, strict=True):
         sel = truth["sysid"] == spec.sysid
-        ax.plot(truth["east_m"][sel], truth["north_m"][sel], label=f"RUAV{spec.sysid}", color=f"C{i}")
+        ax.plot(truth["east_m"][sel], truth["north_m"][sel], label=f"RUAV{spec.sysid}", color=color, linewidth=1.2)
         wps = np.array([spec.start_ne_m, *[w[:2] for w in spec.waypoints_ne_alt_m]])
-        ax.plot(wps[:, 1], wps[:, 0], "--", color=f"C{i}", alpha=0.4, linewidth=1)
-        ax.plot(*spec.start_ne_m[::-1], "o", color=f"C{i}")
+        ax.plot(wps[:, 1], wps[:, 0], "--", color=color, alpha=0.4, linewidth=1)
+        ax.plot(*spec.start_ne_m[::-1], "o", color=color)
+        if many:  # the label at the start point, pushed outward from the picture's centre
+            ax.annotate(str(spec.sysid), (spec.start_ne_m[1], spec.start_ne_m[0]), textcoords="offset points",
+                        xytext=_outward(spec.start_ne_m, scenario), color=color, fontsize=8, ha="center",
+                        va="center", fontweight="bold")  # fmt: skip
     ax.set_aspect("equal")
     ax.set_xlabel("x = east (m)")
     ax.set_ylabel("y = north (m)")
     ax.set_title(f"{scenario.name}: trajectories (grey known, brown sensed-only, purple moving)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best")
+    if not many:
+        ax.legend(loc="best")
+    ax.margins(0.06)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
+def _outward(start_ne_m: tuple[float, float], scenario: Scenario) -> tuple[float, float]:
+    """An offset (points, x east y north) of 9 pt from the start, away from the mean start point."""
+    starts = np.array([v.start_ne_m for v in scenario.vehicles], dtype=float)
+    d = np.asarray(start_ne_m, dtype=float) - starts.mean(axis=0)
+    n = float(np.hypot(*d))
+    return (0.0, 9.0) if n < 1e-6 else (9.0 * d[1] / n, 9.0 * d[0] / n)
+
+
 def time_series(truth: dict[str, np.ndarray], scenario: Scenario, path: Path) -> None:
     roll, pitch, _ = euler_deg(truth)
     fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
-    for i, spec in enumerate(scenario.vehicles):
+    colors = vehicle_colors(len(scenario.vehicles))
+    for spec, color in zip(scenario.vehicles, colors, strict=True):
         sel = truth["sysid"] == spec.sysid
         t = truth["time_s"][sel]
         series = (-truth["down_m"][sel], np.degrees(truth["r_rad_s"][sel]), pitch[sel], roll[sel])
         for ax, y in zip(axes, series, strict=True):
-            ax.plot(t, y, color=f"C{i}", label=f"RUAV{spec.sysid}", linewidth=1)
+            ax.plot(t, y, color=color, label=f"RUAV{spec.sysid}", linewidth=1)
     for ax, label in zip(axes, ("altitude (m)", "yaw rate (deg/s)", "pitch (deg)", "roll (deg)"), strict=True):
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="best")
+    if len(scenario.vehicles) > LEGEND_MAX:  # outside the axes, in columns, so it covers no curve
+        fig.set_size_inches(10, 9)
+        axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7,
+                       ncol=1 + (len(scenario.vehicles) - 1) // 24)  # fmt: skip
+    else:
+        axes[0].legend(loc="best")
     axes[-1].set_xlabel("time (s)")
     axes[0].set_title(f"{scenario.name}: altitude, yaw rate, pitch and roll")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # the legend outside the axes stays in the file
     plt.close(fig)
 
 

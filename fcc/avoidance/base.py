@@ -79,7 +79,8 @@ class NoAvoider:
 
 
 # OA_ALGO's values (docs/fcc.md): the number a GCS sets, and the name ruav-sim / ruav-sweep take.
-ALGORITHMS: dict[str, int] = {"none": 0, "steering": 1, "apf": 2, "orca": 3}
+# `paper`: the steering behaviours exactly as docs/avoidance.md's corrected equations, without the deviations.
+ALGORITHMS: dict[str, int] = {"none": 0, "steering": 1, "apf": 2, "orca": 3, "paper": 4}
 ALGORITHM_NAMES: dict[int, str] = {v: k for k, v in ALGORITHMS.items()}
 DEFAULT_ALGORITHM = "steering"
 

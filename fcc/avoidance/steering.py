@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fcc.avoidance.base import SAFETY_MARGIN_M, AvoidanceCommand
-from fcc.avoidance.obstacles import ALL_SOURCES, RUAV_RADIUS_M, Obstacle, ObstacleSet
+from fcc.avoidance.obstacles import ALL_SOURCES, RUAV_RADIUS_M, TRAFFIC, Obstacle, ObstacleSet
 
 NE = tuple[float, float]
 RIGHT = 1
@@ -53,6 +53,15 @@ class AvoidanceParams:
     head_on_angle_deg: float = 30.0  # a mover within this of our reciprocal course is head-on
     head_on_fraction: float = 0.5  # head-on with |C_y| < this x E_br: both pass right (rules of the air)
     moving_speed_m_s: float = 0.1  # an obstacle faster than this is a mover
+    # The deviations from the paper (docs/avoidance.md, "What the steering behaviours add"); paper=True (OA_ALGO
+    # `paper`) flies the corrected equations without them.
+    paper: bool = False
+    right_of_way_fraction: float = 0.5  # a mover with |C_y| < this x E_br, on any course: pass RIGHT
+    side_commit_s: float = 4.0  # a static obstacle nearly ahead this soon after the last one: the same side
+    max_turn_deg: float = 90.0  # the command turns at most this far off the desired direction; beyond: slower
+    deadlock_s: float = 2.0  # braked this long (both ways blocked): creep on around the obstacle
+    creep_speed_m_s: float = 1.0  # the deadlock breaker's speed
+    reciprocity: float = 1.0  # the share of the correction taken against ADS-B traffic (1: all of it)
 
     @property
     def half_width_m(self) -> float:
@@ -169,10 +178,15 @@ def _detect_core(
 
 
 def _natural_side(cy: float, e_br: float, vo: complex, w: complex, p: AvoidanceParams) -> int:
-    """-sign(C_y); dead ahead, or head-on with a mover and roughly ahead: RIGHT (both vehicles pass right)."""
+    """-sign(C_y); dead ahead, or head-on with a mover and roughly ahead: RIGHT (both vehicles pass right).
+
+    Beyond the paper: a mover roughly ahead (|C_y| < right_of_way_fraction x E_br) on any course is passed RIGHT;
+    seen from each of two vehicles that is the same rule, and both turning right add up in the relative motion."""
     if abs(cy) <= p.dead_ahead_m:
         return RIGHT
     so, sw = abs(vo), abs(w)
+    if not p.paper and so > p.moving_speed_m_s and abs(cy) < p.right_of_way_fraction * e_br:
+        return RIGHT
     if so > p.moving_speed_m_s and sw > 1e-6 and abs(cy) < p.head_on_fraction * e_br:
         cos_a = (vo * w.conjugate()).real / (so * sw)
         if cos_a < -math.cos(math.radians(p.head_on_angle_deg)):
@@ -469,6 +483,29 @@ def _tangent_velocity(t_rel: complex, det: Detection, desired: complex, vmax: fl
     return vo + u * min(want, max(lam_max, 0.0))
 
 
+def _adapted(v: complex, desired: complex, det: Detection, p: AvoidanceParams, obstacles: ObstacleSet,
+             d: np.ndarray, e: np.ndarray) -> complex:  # fmt: skip
+    """Beyond the paper: ADS-B traffic (the other RUAVs, avoiding too) gets ``reciprocity`` of the correction, and
+    a command more than max_turn_deg off the desired direction is projected onto that bound when the projection's
+    straight path for look_ahead_s is clear of every E_br: the vehicle slows instead of turning back (a loop)."""
+    if det.source == TRAFFIC and p.reciprocity < 1.0:
+        v = desired + (v - desired) * p.reciprocity
+    sd = abs(desired)
+    if sd < 1e-6 or abs(v) < 1e-9:
+        return v
+    rel = v * desired.conjugate() / sd  # v in the frame of the desired direction
+    bound = math.radians(p.max_turn_deg)
+    angle = math.atan2(rel.imag, rel.real)
+    if abs(angle) <= bound:
+        return v
+    axis = complex(math.cos(bound), math.copysign(math.sin(bound), angle)) * (desired / sd)
+    slow = axis * max((v * axis.conjugate()).real, 0.0)
+    speed = abs(slow)
+    if speed < p.creep_speed_m_s or _path_blocked(obstacles, p, d, slow * p.look_ahead_s, speed, -1, e):
+        return v  # slowing would not keep clear: turn as far as the avoidance asks
+    return slow
+
+
 class SteeringAvoider:
     """ODA + OAA per FCC cycle (``OA_ALGO`` 1). Pure: no I/O, the time is passed in.
 
@@ -483,6 +520,8 @@ class SteeringAvoider:
         self._hint = -1  # its index in the last set
         self._side = 0
         self.engaged_usec: int | None = None  # when the held obstacle was engaged
+        self._last_side, self._last_active_usec = 0, -(1 << 62)  # the side flown last, and when (side commitment)
+        self._braking_since: int | None = None  # both ways blocked since (the deadlock breaker)
         self._derived: tuple[ObstacleSet, AvoidanceParams, Derived] | None = None  # of the last picture
 
     @property
@@ -492,6 +531,15 @@ class SteeringAvoider:
 
     def reset(self) -> None:
         self._held, self._hint, self._side, self.engaged_usec = None, -1, 0, None
+        self._braking_since = None
+
+    def _first_side(self, det: Detection, now_usec: int) -> int:
+        """The side tried first for a new threat: its natural side; beyond the paper, a static obstacle nearly
+        ahead soon after another is passed on the side flown then (a field is crossed on one hand, not weaving)."""
+        p = self.params
+        if p.paper or det.moving or self._last_side == 0 or abs(det.c_y_m) >= p.right_of_way_fraction * det.e_br_m:
+            return det.side
+        return self._last_side if now_usec - self._last_active_usec <= p.side_commit_s * 1e6 else det.side
 
     def _arrays_for(self, obstacles: ObstacleSet) -> Derived:
         """E_br and r + l_dmin of this picture, worked out once per picture and parameter set."""
@@ -538,7 +586,7 @@ class SteeringAvoider:
                     self.reset()
                     held = None
         if det is not None and (held is None or det.index != held.index):
-            cur, side = det, det.side  # a new threat in the box: avoid it, on its natural side first
+            cur, side = det, self._first_side(det, now_usec)  # a new threat in the box: avoid it
             self._held, self.engaged_usec = (det.source, det.id), now_usec
         elif held is not None:
             cur, side = held, self._side
@@ -548,6 +596,14 @@ class SteeringAvoider:
         vmax = p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s
         desired = complex(desired_velocity_ne_m_s[0], desired_velocity_ne_m_s[1])
         side = _choose_side(zp, cur, obstacles, p, side, max(abs(desired), p.hover_speed_m_s), d, derived[0])
+        creep = False
+        if side == 0 and not p.paper:  # the deadlock breaker: braked long enough, creep on around it
+            if self._braking_since is None:
+                self._braking_since = now_usec
+            elif now_usec - self._braking_since >= p.deadlock_s * 1e6:
+                side, creep = self._side or cur.side, True
+        elif side != 0:
+            self._braking_since = None
         if side == 0:  # both ways around blocked: brake
             self._side = cur.side
             return AvoidanceOutput(
@@ -561,9 +617,12 @@ class SteeringAvoider:
             )
         self._side = side
         t_rel = _waypoint_rel(zp, cur, p, side)
-        v = _tangent_velocity(t_rel, cur, desired, vmax)
+        v = _tangent_velocity(t_rel, cur, desired, p.creep_speed_m_s if creep else vmax)
         if cur.in_box:
             v += _force(cur, p, side)
+        if not p.paper:
+            v = _adapted(v, desired, cur, p, obstacles, d, derived[0])
+            self._last_side, self._last_active_usec = side, now_usec
         v = _limit(v, vmax)
         wp = _to_ground(zp, cur, t_rel)
         return AvoidanceOutput(
