@@ -72,6 +72,9 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("OA_DEADLOCK_S", _A.deadlock_s, 0.5, 60.0, "s", "braked this long with both sides blocked: creep on"),
     ParamSpec("OA_CREEP_M_S", _A.creep_speed_m_s, 0.1, 5.0, "m/s", "speed of the deadlock breaker's creep"),
     ParamSpec("OA_RECIP", _A.reciprocity, 0.3, 1.0, "", "share of the avoidance taken against ADS-B traffic"),
+    ParamSpec("OA_CHAIN_N", _A.chain_length, 1, 16, "", "obstacles of a group one side is held through",
+              integer=True),  # fmt: skip
+    ParamSpec("OA_MOVER_M", _A.mover_margin_m, 0.0, 5.0, "m", "extra waypoint margin around a mover"),
 )
 
 
@@ -117,6 +120,8 @@ def avoidance_params(r: ParamRegistry) -> AvoidanceParams:
         deadlock_s=r.get("OA_DEADLOCK_S"),
         creep_speed_m_s=r.get("OA_CREEP_M_S"),
         reciprocity=r.get("OA_RECIP"),
+        chain_length=int(r.get("OA_CHAIN_N")),
+        mover_margin_m=r.get("OA_MOVER_M"),
     )
 
 

@@ -62,6 +62,8 @@ class AvoidanceParams:
     deadlock_s: float = 2.0  # braked this long (both ways blocked): creep on around the obstacle
     creep_speed_m_s: float = 1.0  # the deadlock breaker's speed
     reciprocity: float = 1.0  # the share of the correction taken against ADS-B traffic (1: all of it)
+    chain_length: int = 4  # obstacles of a group the side is held through (the way around each, in turn)
+    mover_margin_m: float = 0.3  # added to the waypoint circle of a mover (extrapolated from a 2 Hz picture)
 
     @property
     def half_width_m(self) -> float:
@@ -328,7 +330,8 @@ def _tangent(d: complex, radius: float, side: int) -> complex:
 
 def _waypoint_rel(zp: complex, det: Detection, p: AvoidanceParams, side: int) -> complex:
     cn, ce = det.center_ne_m
-    return _tangent(complex(cn, ce) - zp, det.e_br_m + p.waypoint_margin_m, side)
+    extra = p.mover_margin_m if det.moving and not p.paper else 0.0  # beyond the paper: movers are less certain
+    return _tangent(complex(cn, ce) - zp, det.e_br_m + p.waypoint_margin_m + extra, side)
 
 
 def _to_ground(zp: complex, det: Detection, t_rel: complex) -> complex:
@@ -345,9 +348,16 @@ def _path_blocked(
 ) -> bool:
     """Whether the straight path ``seg`` (from the vehicle, flown at ``speed``) enters some E_br (``e``);
     d: centers - own."""
+    return _first_blocker(obstacles, p, d, seg, speed, exclude, e) >= 0
+
+
+def _first_blocker(
+    obstacles: ObstacleSet, p: AvoidanceParams, d: np.ndarray, seg: complex, speed: float, exclude: int, e: np.ndarray
+) -> int:
+    """The obstacle whose E_br the straight path ``seg`` meets first (nearest closest approach along it), or -1."""
     length = abs(seg)
     if length < 1e-6:
-        return False
+        return -1
     if obstacles.moving:  # each obstacle's frame: the path relative to it, rotated onto its x axis
         rel = seg - obstacles.vz * (length / max(speed, p.hover_speed_m_s))
         rl = np.abs(rel)
@@ -362,7 +372,10 @@ def _path_blocked(
         blocked &= (obstacles.source & p.sources) != 0
     if exclude >= 0:
         blocked[exclude] = False
-    return np.count_nonzero(blocked) > 0
+    idx = blocked.nonzero()[0]
+    if idx.size <= 1:
+        return int(idx[0]) if idx.size else -1
+    return int(idx[int(np.argmin(t[idx]))])
 
 
 def path_clear(
@@ -383,18 +396,43 @@ def path_clear(
     return not _path_blocked(obstacles, params, d, seg, speed_m_s, exclude, _arrays(obstacles, params)[0])
 
 
+def _way(zp: complex, det: Detection, p: AvoidanceParams, s: int) -> complex:
+    """The way around ``det`` on side s: to the waypoint and on along the tangent by E_br (NED, from the vehicle)."""
+    t_rel = _waypoint_rel(zp, det, p, s)
+    dist = abs(t_rel)
+    if dist > 1e-6:
+        t_rel *= (dist + det.e_br_m) / dist
+    return _to_ground(zp, det, t_rel) - zp
+
+
 def _choose_side(
     zp: complex, det: Detection, obstacles: ObstacleSet, p: AvoidanceParams, first: int, speed: float, d: np.ndarray,
     e: np.ndarray,
 ) -> int:
     for s in (first, -first):
-        t_rel = _waypoint_rel(zp, det, p, s)
-        dist = abs(t_rel)
-        if dist > 1e-6:
-            t_rel *= (dist + det.e_br_m) / dist  # the way to the waypoint and on along the tangent by E_br
-        if not _path_blocked(obstacles, p, d, _to_ground(zp, det, t_rel) - zp, speed, det.index, e):
+        if not _path_blocked(obstacles, p, d, _way(zp, det, p, s), speed, det.index, e):
             return s
     return 0
+
+
+def _chain(
+    zp: complex, w: complex, det: Detection, obstacles: ObstacleSet, p: AvoidanceParams, side: int, speed: float,
+    z: np.ndarray, e: np.ndarray,
+) -> Detection | None:
+    """Beyond the paper: the obstacle to steer around so that side ``side`` holds through a group. When the way
+    around ``det`` on that side meets another obstacle's E_br, the way around that one on the same side is tried,
+    up to ``chain_length`` obstacles; the last one whose way is clear of all (None: none is)."""
+    d = z - zp
+    cur, seen = det, {det.index}
+    for _ in range(p.chain_length):
+        j = _first_blocker(obstacles, p, d, _way(zp, cur, p, side), speed, cur.index, e)
+        if j < 0:
+            return cur
+        if j in seen:
+            return None
+        seen.add(j)
+        cur = _engage(obstacles, j, zp, w, z.item(j), p)
+    return None
 
 
 def choose_side(
@@ -595,7 +633,21 @@ class SteeringAvoider:
         self._hint = cur.index
         vmax = p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s
         desired = complex(desired_velocity_ne_m_s[0], desired_velocity_ne_m_s[1])
-        side = _choose_side(zp, cur, obstacles, p, side, max(abs(desired), p.hover_speed_m_s), d, derived[0])
+        speed = max(abs(desired), p.hover_speed_m_s)
+        aim = cur  # the obstacle whose tangent is flown: cur, or beyond the paper the group's outermost on the side
+        chained = None
+        if not p.paper and cur.moving:  # right of way: the side is kept through a group of movers
+            chained = _chain(zp, w, cur, obstacles, p, side, speed, z, derived[0])
+        if chained is None:
+            first, side = side, _choose_side(zp, cur, obstacles, p, side, speed, d, derived[0])
+            if side == 0 and not p.paper:  # static, or a group of movers: around the whole group, either side
+                for s in (first, -first):
+                    chained = _chain(zp, w, cur, obstacles, p, s, speed, z, derived[0])
+                    if chained is not None:
+                        side = s
+                        break
+        if chained is not None:
+            aim = chained
         creep = False
         if side == 0 and not p.paper:  # the deadlock breaker: braked long enough, creep on around it
             if self._braking_since is None:
@@ -616,15 +668,15 @@ class SteeringAvoider:
                 detection=cur,
             )
         self._side = side
-        t_rel = _waypoint_rel(zp, cur, p, side)
-        v = _tangent_velocity(t_rel, cur, desired, p.creep_speed_m_s if creep else vmax)
+        t_rel = _waypoint_rel(zp, aim, p, side)
+        v = _tangent_velocity(t_rel, aim, desired, p.creep_speed_m_s if creep else vmax)
         if cur.in_box:
             v += _force(cur, p, side)
         if not p.paper:
             v = _adapted(v, desired, cur, p, obstacles, d, derived[0])
             self._last_side, self._last_active_usec = side, now_usec
         v = _limit(v, vmax)
-        wp = _to_ground(zp, cur, t_rel)
+        wp = _to_ground(zp, aim, t_rel)
         return AvoidanceOutput(
             velocity_ne_m_s=(v.real, v.imag),
             active=True,
