@@ -75,7 +75,7 @@ def test_unknown_avoider_is_one_line_before_anything_runs(tmp_path: Path, capsys
     out = tmp_path / "never"
     assert main(["--cases", "1", "--avoiders", "steering,rrt", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == "ruav-sweep: unknown avoider 'rrt' (known: none, steering, apf, orca)"
+    assert err == "ruav-sweep: unknown avoider 'rrt' (known: none, steering, apf, orca, paper)"
     assert not out.exists()
 
 
