@@ -27,7 +27,7 @@ from plant.scenario import Scenario
 
 COLUMNS = ("case", "family", "avoider", "lane", "success", "collisions", "min_clearance_m", "path_ratio",
            "time_ratio", "smoothness", "loops", "cycle_us_p99", "sim_s", "wall_s", "cpu_s", "vehicles", "obstacles",
-           "error", "scenario")  # fmt: skip
+           "wind", "turbulence", "error", "scenario")  # fmt: skip
 
 
 def _yaw_deg(truth: dict[str, np.ndarray], sel: np.ndarray) -> np.ndarray:

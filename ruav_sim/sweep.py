@@ -19,13 +19,13 @@ import sys
 import tempfile
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from fcc.avoidance import ALGORITHMS
-from plant.scenario import ScenarioError, load_scenario
+from plant.scenario import ScenarioError, default_scenario, load_scenario, with_wind_flags
 from ruav_sim import metrics
 from ruav_sim.generator import FAMILIES, case_name, generate
 from ruav_sim.runner import SETUP_AT_S
@@ -38,8 +38,9 @@ TRACK_RATE_HZ = 2.0  # the positions kept per run for the report's trajectory pl
 class Job:
     """One run: a case (a TOML file) flown with one avoider in one lane.
 
-    ``factors`` is the place for scenario-level factors a sweep varies beyond the case itself (e.g. wind, when the
-    plant has it): name -> value, applied by the lane and written as columns ``factor_<name>``. None yet.
+    ``wind`` and ``turbulence`` are the sweep's factors beyond the case itself (``--wind SPEED@FROM_DEG``,
+    ``--turbulence LEVEL``, as ruav-sim takes them): laid over each case's [world] wind by both lanes, and written
+    in the row's columns of the same names (empty: the case's own).
     """
 
     case: str
@@ -47,7 +48,8 @@ class Job:
     path: str  # the scenario file (generated cases are written to DIR/cases/)
     avoider: str
     hil: bool = False
-    factors: tuple[tuple[str, float], ...] = field(default=())
+    wind: str | None = None
+    turbulence: str | None = None
 
 
 def duration_for(scenario) -> float:  # noqa: ANN001 - plant.scenario.Scenario
@@ -60,9 +62,9 @@ def run_job(job: Job) -> dict:
     """Fly one run; its row (an ``error`` row when the scenario cannot be used or the run failed)."""
     wall0, cpu0 = time.monotonic(), time.process_time()
     base = {"case": job.case, "family": job.family, "avoider": job.avoider, "lane": "hil" if job.hil else "inprocess",
-            "scenario": job.path}  # fmt: skip
+            "scenario": job.path, "wind": job.wind or "", "turbulence": job.turbulence or ""}  # fmt: skip
     try:
-        scenario = load_scenario(job.path)
+        scenario = with_wind_flags(load_scenario(job.path), job.wind, job.turbulence)
     except ScenarioError as exc:
         return {**base, "error": str(exc), "wall_s": round(time.monotonic() - wall0, 3)}
     try:
@@ -92,7 +94,7 @@ def _fly_hil(job: Job, scenario):  # noqa: ANN001, ANN202
         # strict lockstep: on a busy machine an FCC may answer later than the plant's default 0.5 s, and a step
         # taken without its answer would make the run depend on the load
         opts = SimOptions(avoider=job.avoider, quiet=True, duration_s=duration_for(scenario), answer_timeout_s=30.0,
-                          wall_timeout_s=3600.0)  # fmt: skip
+                          wall_timeout_s=3600.0, wind=job.wind, turbulence=job.turbulence)  # fmt: skip
         summary = run(Path(job.path), Path(tmp), opts)
         truth = load_truth_log(Path(tmp) / "truth.npz")
     return summary, truth, None
@@ -250,10 +252,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scheduler", help="an existing Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--hil", action="store_true", help="fly through ruav-sim's processes over ptys")
     p.add_argument("--workers", type=int, help="LocalCluster workers (default: one per core)")
+    p.add_argument("--wind", metavar="SPEED@FROM_DEG", help="fly every case in this steady wind (e.g. 5@270)")
+    p.add_argument("--turbulence", metavar="LEVEL", help="and this Dryden turbulence: none, light, moderate, severe")
     args = p.parse_args(argv)
     try:
         avoiders = parse_avoiders(args.avoiders)
-    except ValueError as exc:
+        with_wind_flags(default_scenario(1), args.wind, args.turbulence)  # a bad flag is one line, before any run
+    except (ValueError, ScenarioError) as exc:
         print(f"ruav-sweep: {exc}", file=sys.stderr)
         return 2
     if args.cases < 0 or (args.workers is not None and args.workers < 1):
@@ -266,7 +271,8 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     results = out / "results.csv"
     done = done_runs(results)
-    jobs = [Job(c, fam, path, a, args.hil) for c, fam, path in cases(args, out) for a in avoiders if (c, a) not in done]
+    jobs = [Job(c, fam, path, a, args.hil, args.wind, args.turbulence)
+            for c, fam, path in cases(args, out) for a in avoiders if (c, a) not in done]  # fmt: skip
     total = len(jobs) + len(done)
     print(f"ruav-sweep: {total} runs ({len(done)} already in {results}), avoiders {', '.join(avoiders)}, "
           f"lane {'hil' if args.hil else 'in-process'}", file=sys.stderr)  # fmt: skip

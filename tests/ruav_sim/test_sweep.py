@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from ruav_sim.sweep import Job, RowWriter, execute, main, make_client
+from ruav_sim.sweep import Job, RowWriter, execute, main, make_client, run_job
 
 CASES = Path(__file__).resolve().parent / "cases"
 
@@ -104,3 +104,18 @@ def test_a_worker_that_dies_loses_only_its_run(tmp_path: Path) -> None:
     assert "KilledWorker" in got["die"]["error"]
     assert attempts.read_text().count("attempt") == 2, "retried once, then reported"
     assert len(rows(tmp_path)) == 2
+
+
+def test_wind_flags_are_checked_before_anything_runs_and_reach_the_run(tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "never"
+    assert main(["--cases", "1", "--avoiders", "none", "--wind=-3@90", "--out", str(out)]) == 2
+    assert capsys.readouterr().err.strip().startswith("ruav-sweep: command line: --wind: ")
+    assert main(["--cases", "1", "--avoiders", "none", "--turbulence", "gale", "--out", str(out)]) == 2
+    assert "--turbulence" in capsys.readouterr().err
+    assert not out.exists()
+    # a run's row names the wind it was flown in; a broken case's row too, so nothing is lost
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[[vehicle]]\nsysid = 'one'\n")
+    row = run_job(Job("broken", "given", str(broken), "none", wind="5@270", turbulence="light"))
+    assert (row["wind"], row["turbulence"]) == ("5@270", "light") and "broken.toml" in row["error"]
