@@ -54,7 +54,11 @@ class Bench:
                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
             self.links[s] = gcs.connect(f"udpin:127.0.0.1:{port}")
             self.texts[s] = self.links[s].subscribe_types(["STATUSTEXT"], s)
-        self.vehicles = {s: link.wait_vehicle(s, timeout_s=30.0) for s, link in self.links.items()}
+        try:
+            self.vehicles = {s: gcs.wait_vehicle(link, s, timeout_s=30.0) for s, link in self.links.items()}
+        except BaseException:
+            self.close()  # no process of a bench that failed to start outlives the test
+            raise
         self.seen: dict[int, list[str]] = {s: [] for s in self.vehicles}
 
     def start_plant(self, *args: str) -> subprocess.Popen[str]:
@@ -203,7 +207,7 @@ def test_gcs_lost_returns_home_and_a_returning_gcs_sees_it(tmp_path: Path) -> No
         bench.links[1].close()  # the GCS goes away: no more HEARTBEATs
         time.sleep(5.0 + 3.0)  # FS_GCS_TIMEOUT_S and some
         bench.links[1] = gcs.connect(f"udpin:127.0.0.1:{port}")
-        back = bench.links[1].wait_vehicle(1, timeout_s=10.0)
+        back = gcs.wait_vehicle(bench.links[1], 1, timeout_s=10.0)
         seen = back.wait(lambda s: s.mode_name in ("RTL", "LAND") or not s.armed, 30.0, "the failsafe's mode")
         print(f"\n  after the GCS came back: {seen.mode_name}, armed {seen.armed}")
     finally:

@@ -229,7 +229,7 @@ class FccUnderFuzz:
             args += ["--signing-key", str(key_file)]
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.link = gcs.connect(f"udpin:{LOOPBACK}:{self.gcs_port}", signing_key=signing_key)
-        self.vehicle = self.link.wait_vehicle(1, timeout_s=30.0)
+        self.vehicle = gcs.wait_vehicle(self.link, 1, timeout_s=30.0)
         self.fuzz_addr = (LOOPBACK, self.fuzz_port)
         self.specs = {spec.name: spec for spec in _param_specs()}
 
