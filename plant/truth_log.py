@@ -30,9 +30,10 @@ COLUMNS = (
 
 
 class TruthLog:
-    def __init__(self, path: Path, rate_hz: float = 50.0, flush_every_s: float = 1.0) -> None:
-        self.path = Path(path)
-        if self.path.suffix not in (".npz", ".csv"):
+    def __init__(self, path: Path | None, rate_hz: float = 50.0, flush_every_s: float = 1.0) -> None:
+        """``path`` None: kept in memory only (``as_arrays``), never written (the sweep's in-process lane)."""
+        self.path = None if path is None else Path(path)
+        if self.path is not None and self.path.suffix not in (".npz", ".csv"):
             raise ValueError(f"{self.path}: the truth log must end in .npz or .csv")
         self.period_usec = round(1e6 / rate_hz)
         self.flush_every_s = flush_every_s
@@ -60,7 +61,7 @@ class TruthLog:
                 float(s.armed), float(st.on_ground),
             ))  # fmt: skip
         now = time.monotonic()
-        if now >= self._next_flush_s:
+        if self.path is not None and now >= self._next_flush_s:
             self._next_flush_s = now + self.flush_every_s
             self.flush()
 
@@ -70,6 +71,8 @@ class TruthLog:
 
     def flush(self) -> None:
         """Bring the file up to date with the rows recorded so far (readable if the process dies next)."""
+        if self.path is None:
+            return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         new = self._rows[self._flushed_rows:]
         if self.path.suffix == ".csv":
@@ -94,6 +97,8 @@ class TruthLog:
         self.flushes += 1
 
     def close(self) -> None:
+        if self.path is None:
+            return
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if self._writer is not None:
             self._writer.join()

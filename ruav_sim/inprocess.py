@@ -84,7 +84,7 @@ def fly(scenario: Scenario, avoider: str = "steering", avoidance: bool = True, d
         fc.params.set("OA_ALGO", code)
         fc.apply_params()
         fcs[v.sysid] = fc
-    log = TruthLog(_NOWHERE, truth_rate_hz)
+    log = TruthLog(None, truth_rate_hz)  # in memory: the lane reads it back, never writes it
     missions = {s.sysid: fcc_items(mission_for(s, frame), mavlink.MAV_MISSION_TYPE_MISSION) for s in scenario.vehicles}
     fence = fcc_items(fence_for(scenario, frame), mavlink.MAV_MISSION_TYPE_FENCE)
     last_seq = {s: len(items) - 1 for s, items in missions.items()}
@@ -125,9 +125,6 @@ def fly(scenario: Scenario, avoider: str = "steering", avoidance: bool = True, d
     complete = {s: reached[s] == last_seq[s] and not fcs[s].commander.armed for s in fcs}
     summary = _summary(_plant_summary(sim), complete, time.monotonic() - wall0)
     return InProcessResult(summary, log.as_arrays(), np.array(costs, dtype=np.int64))
-
-
-_NOWHERE = "unused.npz"  # the in-process truth log is read from memory, never written
 
 
 def _setup(fc: FlightComputer, mission: tuple[MissionItem, ...], fence: tuple[MissionItem, ...],

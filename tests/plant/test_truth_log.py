@@ -48,3 +48,15 @@ def test_flush_cost_is_new_rows_plus_a_background_write(tmp_path: Path) -> None:
     assert log._flushed_rows == len(log._rows)
     log.close()
     assert load_truth_log(tmp_path / "t.npz")["time_s"].size == len(log._rows)
+
+
+def test_a_log_without_a_path_stays_in_memory(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The sweep's in-process lane keeps its truth in memory: nothing is written, even past a flush interval."""
+    monkeypatch.chdir(tmp_path)
+    log = TruthLog(None, rate_hz=50.0, flush_every_s=0.0)
+    sim = Simulation(default_scenario(1), seed=1)
+    for _ in range(50):
+        sim.run_step({})
+        log.record(sim.truth())
+    log.close()
+    assert log.as_arrays()["time_s"].size > 0 and list(tmp_path.iterdir()) == []
