@@ -2,10 +2,14 @@
 
 Recorded at ``rate_hz`` (decimated from the step rate): ``.npz`` (numpy arrays, one row per sample and vehicle)
 or ``.csv`` (the same columns as text). So that a run killed (SIGKILL) leaves a log readable to its last second,
-the file is brought up to date every ``flush_every_s`` of wall clock: a ``.csv`` by appending the new rows, a
-``.npz`` by an atomic rewrite (an uncompressed ``.npz`` written beside it, then renamed over it) on a thread, the
-new rows turned into an array chunk first, so the simulation's thread pays for the new rows only; a rewrite still
-under way when the next is due is skipped, not queued. ``close`` writes the final (compressed) file.
+the new rows go to disk every ``flush_every_s`` of wall clock, appended, so a flush costs its new rows only:
+
+- ``.csv``: appended to the file itself, whole lines in one write;
+- ``.npz``: appended to ``NAME.npz.part.npy`` beside it, a plain ``.npy`` table (rows x COLUMNS) whose header
+  is rewritten in place with the new row count after the rows are on disk; ``close`` writes the final
+  (compressed) ``.npz`` and removes the part. ``load_truth_log`` reads the part when the run never closed.
+
+A new log removes the files a previous run left at its path, so a reader never mixes two runs.
 """
 
 from __future__ import annotations
@@ -13,12 +17,12 @@ from __future__ import annotations
 import csv
 import io
 import os
-import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from numpy.lib import format as npy_format
 
 from plant.simulation import TruthSample
 
@@ -27,6 +31,13 @@ COLUMNS = (
     "qw", "qx", "qy", "qz", "p_rad_s", "q_rad_s", "r_rad_s",
     "lateral_cyclic", "longitudinal_cyclic", "tail_pitch", "collective", "armed", "on_ground",
 )  # fmt: skip
+
+_PART_HEADER_BYTES = 128  # room for any row count in the .npy header, so it is rewritten in place
+
+
+def part_path(path: Path) -> Path:
+    """Where an unfinished ``.npz`` log's rows are (see the module's docstring)."""
+    return path.with_name(path.name + ".part.npy")
 
 
 class TruthLog:
@@ -40,14 +51,12 @@ class TruthLog:
         self._next_usec = 0
         self._rows: list[tuple[float, ...]] = []
         self._flushed_rows = 0
-        # The rows already turned into an array (.npz), grown by doubling: a flush adds only its new rows, and the
-        # writer thread reads a view of the first rows, which later flushes never touch.
-        self._table = np.empty((1024, len(COLUMNS)), order="F")  # column-major: each column written as one block
         self._next_flush_s = time.monotonic() + flush_every_s
-        self._writer: threading.Thread | None = None
-        self._csv_started = False
+        self._started = False  # the file (or the part) begun with its header
         self.flushes = 0
-        self.flushes_skipped = 0  # a rewrite was still under way
+        if self.path is not None:
+            for stale in (self.path, part_path(self.path)):
+                stale.unlink(missing_ok=True)
 
     def record(self, samples: Sequence[TruthSample]) -> None:
         if not samples or samples[0].time_usec < self._next_usec:
@@ -66,72 +75,83 @@ class TruthLog:
             self.flush()
 
     def as_arrays(self) -> dict[str, np.ndarray]:
-        table = np.array(self._rows, dtype=float).reshape(-1, len(COLUMNS))
-        return {name: table[:, i] for i, name in enumerate(COLUMNS)}
+        return _columns(_table(self._rows))
 
     def flush(self) -> None:
-        """Bring the file up to date with the rows recorded so far (readable if the process dies next)."""
+        """Append the rows recorded since the last flush (the file is readable if the process dies next)."""
         if self.path is None:
             return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         new = self._rows[self._flushed_rows:]
         if self.path.suffix == ".csv":
             self._append_csv(new)
-            self._flushed_rows = len(self._rows)
-            self.flushes += 1
-            return
-        if self._writer is not None and self._writer.is_alive():
-            self.flushes_skipped += 1
-            return
-        n, k = self._flushed_rows, len(new)
-        if n + k > len(self._table):
-            grown = np.empty((max(2 * len(self._table), n + k), len(COLUMNS)), order="F")
-            grown[:n] = self._table[:n]
-            self._table = grown
-        if k:
-            self._table[n:n + k] = np.array(new, dtype=float).reshape(-1, len(COLUMNS))
-            self._flushed_rows = n + k
-        self._writer = threading.Thread(target=_write_npz_atomically, args=(self.path, self._table[:n + k], False),
-                                        name="truth log", daemon=True)  # fmt: skip
-        self._writer.start()
+        else:
+            self._append_part(new)
+        self._flushed_rows = len(self._rows)
         self.flushes += 1
 
     def close(self) -> None:
         if self.path is None:
             return
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        if self._writer is not None:
-            self._writer.join()
-        if self.path.suffix == ".npz":
-            _write_npz_atomically(self.path, np.array(self._rows, dtype=float).reshape(-1, len(COLUMNS)), True)
-        else:
-            self._append_csv(self._rows[self._flushed_rows:])
-            self._flushed_rows = len(self._rows)
+        if self.path.suffix == ".csv":
+            self.flush()
+            return
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with tmp.open("wb") as f:
+            np.savez_compressed(f, **self.as_arrays())
+        os.replace(tmp, self.path)
+        part_path(self.path).unlink(missing_ok=True)
 
     def _append_csv(self, rows: list[tuple[float, ...]]) -> None:
         buf = io.StringIO()
         writer = csv.writer(buf)
-        mode = "a" if self._csv_started else "w"
-        if not self._csv_started:
+        if not self._started:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
             writer.writerow(COLUMNS)
-            self._csv_started = True
         writer.writerows(rows)
-        with self.path.open(mode, newline="") as f:
+        with self.path.open("a" if self._started else "w", newline="") as f:
             f.write(buf.getvalue())  # one write: a kill leaves whole lines
+        self._started = True
+
+    def _append_part(self, rows: list[tuple[float, ...]]) -> None:
+        part = part_path(self.path)
+        if not self._started:
+            part.parent.mkdir(parents=True, exist_ok=True)
+            with part.open("wb") as f:
+                f.write(_part_header(0))
+            self._started = True
+        with part.open("r+b") as f:
+            f.seek(0, os.SEEK_END)
+            f.write(_table(rows).tobytes())  # C order: whole rows
+            f.flush()
+            f.seek(0)
+            f.write(_part_header(len(self._rows)))  # after the rows: a kill between the two leaves the old count
 
 
-def _write_npz_atomically(path: Path, table: np.ndarray, compressed: bool) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    columns = {name: table[:, i] for i, name in enumerate(COLUMNS)}
-    with tmp.open("wb") as f:
-        (np.savez_compressed if compressed else np.savez)(f, **columns)
-    os.replace(tmp, path)
+def _table(rows: Sequence[tuple[float, ...]]) -> np.ndarray:
+    return np.array(rows, dtype="<f8").reshape(-1, len(COLUMNS))
+
+
+def _columns(table: np.ndarray) -> dict[str, np.ndarray]:
+    return {name: np.ascontiguousarray(table[:, i]) for i, name in enumerate(COLUMNS)}
+
+
+def _part_header(rows: int) -> bytes:
+    """A .npy version 1.0 header for a (rows x COLUMNS) little-endian float64 table, padded to a fixed size."""
+    header = repr({"descr": "<f8", "fortran_order": False, "shape": (rows, len(COLUMNS))})
+    magic = npy_format.magic(1, 0)
+    pad = _PART_HEADER_BYTES - len(magic) - 2 - len(header) - 1
+    body = (header + " " * pad + "\n").encode("latin1")
+    return magic + len(body).to_bytes(2, "little") + body
 
 
 def load_truth_log(path: Path) -> dict[str, np.ndarray]:
-    """Read a truth log written by ``TruthLog`` (either format) back as columns."""
+    """Read a truth log written by ``TruthLog`` (either format) back as columns; an ``.npz`` run that never
+    closed (killed) is read from its part file, up to its last flush."""
     path = Path(path)
     if path.suffix == ".npz":
+        if not path.exists() and part_path(path).exists():
+            return _columns(np.load(part_path(path)))
         with np.load(path) as data:
             return {name: data[name] for name in COLUMNS}
     table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)

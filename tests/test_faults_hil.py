@@ -238,9 +238,11 @@ def test_plant_killed_fcc_stays_up_and_flies_again_on_a_new_plant(tmp_path: Path
         assert v.takeoff(6.0).accepted
         bench.wait(lambda: v.state.mode_name == "HOLD", 120, "the hover")
         alt_before_kill = v.state.position.relative_alt_m
+        # The log is on disk once a second of wall clock: wait for a flush that holds the hover, then kill.
+        bench.wait(lambda: -load_truth_log(bench.truth)["down_m"][-1] > 0.5 * alt_before_kill, 30, "the logged hover")
         bench.plant.send_signal(signal.SIGKILL)
         bench.plant.wait(timeout=10)
-        left = load_truth_log(bench.truth)  # what the killed plant left: numpy reads it, up to its last second
+        left = load_truth_log(bench.truth)  # what the killed plant left: numpy reads it, up to its last flush
         assert left["time_s"].size > 100 and -left["down_m"][-1] > 0.5 * alt_before_kill, "the hover is in it"
         deadline = time.monotonic() + 20
         while "HIL link silent: no sensor data" not in bench.status_texts(1):
