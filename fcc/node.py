@@ -103,32 +103,30 @@ class FccNode:
 
     def _hil_messages(self, now: float) -> None:
         fc = self.fc
-        messages = self.hil.poll()
-        pending = sum(m.get_type() == "HIL_SENSOR" for m in messages)
-        for m in messages:
-            kind = m.get_type()
-            if kind == "HIL_SENSOR":
+        values = self.hil.poll_values()
+        pending = sum(isinstance(v, SensorSample) for v in values)
+        for value in values:
+            if isinstance(value, SensorSample):
                 pending -= 1
                 self.sensor_late += pending > 0  # a newer sample is already waiting: we are behind
-                sample = SensorSample.from_message(m)
                 # Sensors back after a silence, in simulated time too (a lockstep plant held up by a busy machine
                 # is silent in wall time only: nothing was missed, and the run must not depend on it).
-                gap_s = (sample.time_usec - fc.time_usec) * 1e-6
+                gap_s = (value.time_usec - fc.time_usec) * 1e-6
                 if now - self._last_hil_s > HIL_SILENT_S and gap_s > HIL_SILENT_S and fc.nav is not None:
                     fc.commander.hil_resumed()
                 self._last_hil_s = now
                 t0 = time.perf_counter()
-                answer = fc.on_sensor(sample)
+                answer = fc.on_sensor(value)
                 self.cycle_times_s.append(time.perf_counter() - t0)
                 if self._cpu_at_arm_s is None and fc.commander.armed:
                     self._cpu_at_arm_s = time.process_time()
                 self.hil.send_value(answer)
-            elif kind == "HIL_GPS":
-                fc.on_gps(GpsFix.from_message(m))
-            elif kind == "OBSTACLE_DISTANCE":
-                fc.on_obstacle_scan(ObstacleScan.from_message(m))
-            elif kind == "ADSB_VEHICLE":
-                fc.on_traffic(TrafficReport.from_message(m))
+            elif isinstance(value, GpsFix):
+                fc.on_gps(value)
+            elif isinstance(value, ObstacleScan):
+                fc.on_obstacle_scan(value)
+            elif isinstance(value, TrafficReport):
+                fc.on_traffic(value)
 
     def _housekeeping(self, now: float) -> None:
         hil_ok = now - self._last_hil_s <= HIL_SILENT_S

@@ -3,6 +3,12 @@
 ``poll`` reads all the bytes the line holds and returns every complete, valid message in arrival order, so no
 message type is lost the way a ``recv_match(type=...)`` loop loses the others. Corrupt or truncated frames, junk
 between frames and messages outside the dialect are counted in ``stats`` and never handed on.
+
+``poll_values`` does the same but hands the HIL contract's messages on as their typed values (``SensorSample``,
+``ActuatorCommand``, ...) and everything else as pymavlink messages; the two messages of every lockstep step take
+the fast path of ``hil_bridge.hil_codec`` there, as ``send_values``/``send_value`` do when sending. pymavlink
+parses every other byte, and the fast path only ever takes a frame where pymavlink's own parser stands between
+frames, so the two paths give the same values and the same counters on any byte stream (tests).
 """
 
 from __future__ import annotations
@@ -12,8 +18,26 @@ from dataclasses import asdict, dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from hil_bridge.contract import HilValue
+from hil_bridge import hil_codec
+from hil_bridge.contract import (
+    ActuatorCommand,
+    GpsFix,
+    HilValue,
+    ObstacleScan,
+    SensorSample,
+    TrafficReport,
+)
 from hil_bridge.serial_line import SerialEnd
+
+# The HIL contract's messages, decoded into their typed values by ``poll_values``.
+CONTRACT_DECODERS = {
+    "HIL_SENSOR": SensorSample.from_message,
+    "HIL_GPS": GpsFix.from_message,
+    "OBSTACLE_DISTANCE": ObstacleScan.from_message,
+    "ADSB_VEHICLE": TrafficReport.from_message,
+    "HIL_ACTUATOR_CONTROLS": ActuatorCommand.from_message,
+}
+_MAGIC_V2 = bytes((hil_codec.MAGIC_V2,))
 
 
 @dataclass
@@ -51,6 +75,7 @@ class MavEndpoint:
         self.mav.robust_parsing = True  # corrupt input becomes MAVLink_bad_data, not an exception
         self.stats = LinkStats()
         self._last_seq: dict[tuple[int, int], int] = {}
+        self._held = b""  # the start of a frame whose rest has not arrived (poll_values)
 
     @property
     def name(self) -> str:
@@ -70,18 +95,40 @@ class MavEndpoint:
         self.stats.bytes_tx += len(frame)
         return True
 
+    def _fast_frame(self, value: HilValue) -> bytes | None:
+        """The value's frame by the fast path, or None when pymavlink must pack it (another type, or signing)."""
+        if self.mav.signing.sign_outgoing:
+            return None
+        mav = self.mav
+        if isinstance(value, SensorSample):
+            return hil_codec.encode_sensor(value, mav.seq, mav.srcSystem, mav.srcComponent)
+        if isinstance(value, ActuatorCommand):
+            return hil_codec.encode_actuator(value, mav.seq, mav.srcSystem, mav.srcComponent)
+        return None
+
+    def _frame_of(self, value: HilValue) -> bytes:
+        frame = self._fast_frame(value)
+        if frame is None:
+            frame = value.to_message().pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        return frame
+
     def send_value(self, value: HilValue) -> bool:
-        return self.send(value.to_message())
+        """Pack and send one contract value; False when the line was backed up and the frame was dropped."""
+        frame = self._frame_of(value)
+        if not self.line.write(frame):
+            self.stats.tx_dropped += 1
+            return False
+        self.stats.frames_tx += 1
+        self.stats.bytes_tx += len(frame)
+        return True
 
     def send_values(self, values: Sequence[HilValue]) -> bool:
         """Pack every value as its own frame and hand them to the line in one write (one system call a step).
 
         False when the line was backed up and the frames were dropped (all of them: never a part of the batch).
         """
-        frames = []
-        for value in values:
-            frames.append(value.to_message().pack(self.mav))
-            self.mav.seq = (self.mav.seq + 1) % 256
+        frames = [self._frame_of(value) for value in values]
         data = b"".join(frames)
         if not self.line.write(data):
             self.stats.tx_dropped += len(frames)
@@ -105,6 +152,49 @@ class MavEndpoint:
     def feed(self, data: bytes) -> list[mavlink.MAVLink_message]:
         """Parse raw bytes already read from the line (for callers that multiplex several lines)."""
         self.stats.bytes_rx += len(data)
+        if self._held:  # bytes poll_values kept for a frame still arriving come first
+            data, self._held = self._held + data, b""
+        return self._parse(data)
+
+    def poll_values(self) -> list[HilValue | mavlink.MAVLink_message]:
+        """Like ``poll`` (without waiting), the HIL contract's messages as their typed values."""
+        self.line.flush()
+        data = self.line.read_available()
+        return self.feed_values(data) if data else []
+
+    def feed_values(self, data: bytes) -> list[HilValue | mavlink.MAVLink_message]:
+        """Parse raw bytes: the contract's messages as typed values, the fast ones without pymavlink."""
+        self.stats.bytes_rx += len(data)
+        buf = self._held + data if self._held else data
+        self._held = b""
+        out: list[HilValue | mavlink.MAVLink_message] = []
+        mav, n, i = self.mav, len(buf), 0
+        fast_ok = mav.signing.secret_key is None  # a signed link checks every frame in pymavlink
+        while i < n:
+            end = -1
+            if fast_ok and mav.buf_len() == 0 and buf[i] == hil_codec.MAGIC_V2:  # pymavlink between frames
+                length = hil_codec.frame_length(buf, i)
+                if length is None or i + length > n:
+                    self._held = buf[i:]  # the rest of this frame comes with a later read
+                    break
+                fast = hil_codec.decode_frame(buf, i)
+                if fast is not None:
+                    self._track_sender(fast.sysid, fast.compid, fast.seq)
+                    self.stats.frames_rx += 1
+                    out.append(fast.value)
+                    i += length
+                    continue
+                end = i + length  # a whole frame of another kind: pymavlink parses exactly it
+            if end < 0:  # junk, or pymavlink inside a frame: it parses up to the next possible frame start
+                end = buf.find(_MAGIC_V2, i + 1)
+                end = n if end < 0 else end
+            for m in self._parse(buf[i:end]):
+                decode = CONTRACT_DECODERS.get(m.get_type())
+                out.append(m if decode is None else decode(m))
+            i = end
+        return out
+
+    def _parse(self, data: bytes) -> list[mavlink.MAVLink_message]:
         parsed = self.mav.parse_buffer(data)
         if not parsed:
             return []
@@ -131,8 +221,10 @@ class MavEndpoint:
             self.stats.bad_frames += 1
 
     def _track_sequence(self, m: mavlink.MAVLink_message) -> None:
-        key = (m.get_srcSystem(), m.get_srcComponent())
-        seq = m.get_seq()
+        self._track_sender(m.get_srcSystem(), m.get_srcComponent(), m.get_seq())
+
+    def _track_sender(self, sysid: int, compid: int, seq: int) -> None:
+        key = (sysid, compid)
         last = self._last_seq.get(key)
         if last is not None:
             self.stats.seq_gaps += (seq - last - 1) % 256

@@ -30,7 +30,7 @@ class StepReport:
     time_usec: int
     answers: Mapping[int, ActuatorCommand]
     late: tuple[int, ...]  # waited for, did not answer within the bound
-    messages: Mapping[int, Sequence[mavlink.MAVLink_message]]  # everything else received (HEARTBEAT, ...)
+    messages: Mapping[int, Sequence[HilValue | mavlink.MAVLink_message]]  # everything else received (HEARTBEAT..)
     closed: tuple[int, ...] = ()  # links that hung up during this step
 
 
@@ -79,7 +79,7 @@ class LockstepServer:
                 closed.append(vid)
 
         answers: dict[int, ActuatorCommand] = {}
-        messages: dict[int, list[mavlink.MAVLink_message]] = {vid: [] for vid in self.endpoints}
+        messages: dict[int, list[HilValue | mavlink.MAVLink_message]] = {vid: [] for vid in self.endpoints}
         awaited = {v for v in self.connected if v in outgoing} if wait else set()
         deadline = time.monotonic() + self.answer_timeout_s
         self._collect(time_usec, answers, messages, closed, self._readable(list(self.endpoints), 0.0))
@@ -114,7 +114,7 @@ class LockstepServer:
         self,
         time_usec: int,
         answers: dict[int, ActuatorCommand],
-        messages: dict[int, list[mavlink.MAVLink_message]],
+        messages: dict[int, list[HilValue | mavlink.MAVLink_message]],
         closed: list[int],
         vids: Sequence[int],
     ) -> None:
@@ -123,16 +123,15 @@ class LockstepServer:
             if state.closed:
                 continue
             try:
-                received = self.endpoints[vid].poll()
+                received = self.endpoints[vid].poll_values()
             except LinkClosed:
                 state.closed = True
                 closed.append(vid)
                 continue
-            for m in received:
-                if m.get_type() != "HIL_ACTUATOR_CONTROLS":
-                    messages[vid].append(m)
+            for cmd in received:
+                if not isinstance(cmd, ActuatorCommand):
+                    messages[vid].append(cmd)
                     continue
-                cmd = ActuatorCommand.from_message(m)
                 state.last_answer = cmd
                 if cmd.time_usec == time_usec:
                     answers[vid] = cmd

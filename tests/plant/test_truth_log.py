@@ -49,7 +49,7 @@ def test_a_flush_appends_only_the_new_rows(tmp_path: Path) -> None:
         before = len(log._rows) - log._flushed_rows
         log.flush()
         sizes.append((before, part_path(log.path).stat().st_size))
-    grown = [b - a for (_, a), (_, b) in zip(sizes, sizes[1:])]
+    grown = [b - a for (_, a), (_, b) in zip(sizes, sizes[1:], strict=False)]
     assert grown == [rows * len(COLUMNS) * 8 for rows, _ in sizes[1:]]
     assert load_truth_log(log.path)["time_s"].size == len(log._rows)
 
