@@ -121,6 +121,7 @@ def test_take_off_hold_land_disarm_over_ptys(tmp_path: Path) -> None:
     assert height[-1] == 0.0 and truth["armed"][-1] == 0.0, "landed and disarmed"
 
 
+@pytest.mark.slow  # tests/test_determinism_hil.py holds the same for two RUAVs by default
 def test_two_lockstep_runs_with_one_seed_fly_the_same(tmp_path: Path) -> None:
     def run(tmp: Path) -> dict[str, np.ndarray]:
         tmp.mkdir()

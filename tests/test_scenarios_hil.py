@@ -25,7 +25,13 @@ SCENARIOS = sorted(p for p in Path(__file__).resolve().parent.parent.joinpath("s
 SAFETY_MARGIN_M = 1.0  # docs/cli.md: ruav-sim's margin
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda p: p.stem)
+def _default_only(names: set[str]) -> list:
+    """Every scenario, those not in ``names`` marked slow: the default run (CI) flies the main job's scenario and
+    one collision check, ``pytest -m slow`` (or ``-m hil``) the rest; each takes a minute or two on two cores."""
+    return [pytest.param(p, marks=() if p.stem in names else pytest.mark.slow, id=p.stem) for p in SCENARIOS]
+
+
+@pytest.mark.parametrize("scenario", _default_only({"paper_case3"}))
 def test_scenario_flies_clear_and_completes(scenario: Path, tmp_path: Path) -> None:
     out = subprocess.run([sys.executable, "-m", "ruav_sim", str(scenario), "--out", str(tmp_path)],
                          capture_output=True, text=True, timeout=900)  # fmt: skip
@@ -42,7 +48,7 @@ def test_scenario_flies_clear_and_completes(scenario: Path, tmp_path: Path) -> N
         assert (tmp_path / name).stat().st_size > 0
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("scenario", _default_only({"paper_case1"}))
 def test_without_avoidance_the_scenario_collides(scenario: Path) -> None:
     f = fly_scenario(load_scenario(scenario), avoidance=False)
     assert f.sim.clearance.summary().collisions > 0, "avoidance is what keeps these scenarios apart"

@@ -19,8 +19,6 @@ from plant.wind import WindConfig
 from tests.fcc.test_closed_loop import SQUARE, square_mission
 from tests.flight_harness import InProcessFlight, cross_track_m
 
-pytestmark = pytest.mark.slow
-
 
 def windy(speed_m_s: float, from_deg: float, turbulence: str = "none") -> Scenario:
     s = default_scenario(1)

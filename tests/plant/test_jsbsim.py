@@ -172,6 +172,7 @@ def test_plant_reports_a_missing_aircraft_without_traceback(
 
 
 @pytest.mark.hil
+@pytest.mark.slow  # a minute and more on two cores; the cross-checks above run by default
 def test_paper_case2_on_the_jsbsim_plant(tmp_path: Path) -> None:
     """The paper's second case through ruav-sim with --model jsbsim (plant and FCC processes over ptys)."""
     import json

@@ -17,8 +17,9 @@ CASES = Path(__file__).resolve().parent / "cases"
 LANE_TOLERANCE_M = 0.3
 
 
-@pytest.mark.parametrize("avoider", ["steering", "none"])
-@pytest.mark.parametrize("case", ["post", "pair"])
+@pytest.mark.parametrize(("case", "avoider"), [("pair", "steering"), ("post", "none"),
+                                               pytest.param("pair", "none", marks=pytest.mark.slow),
+                                               pytest.param("post", "steering", marks=pytest.mark.slow)])
 def test_in_process_and_hil_lanes_agree(case: str, avoider: str) -> None:
     path = str(CASES / f"{case}.toml")
     fast = run_job(Job(case, "given", path, avoider))
