@@ -23,7 +23,7 @@ from fcc.avoidance import (
 )
 from fcc.commander import Commander, CommanderParams, CommandResult, FlightMode
 from fcc.control.controller import HeliController
-from fcc.control.setpoint import Actuators
+from fcc.control.setpoint import Actuators, ControlSetpoint, carried
 from fcc.estimation import Estimator
 from fcc.estimation.innovation import Trust
 from fcc.fcc_params import avoider_params, commander_params, estimator_config, make_registry
@@ -37,6 +37,20 @@ from hil_bridge.lockstep import HilClock
 IDLE = Actuators(0.0, 0.0, 0.0, -1.0)
 MAX_SAMPLE_TIME_USEC = 2**53  # 285 years: a later HIL_SENSOR time is corrupt (and would overflow int64 maths)
 CLOCK_RESYNC_SAMPLES = 250  # 1 s at 250 Hz
+# Modes, mission, guidance and avoidance run at 50 Hz (as PX4's and ArduPilot's position and avoidance layers run
+# slower than their rate loops); estimation and the control loops on every sample. They were half the FCC's
+# cycle at 250 Hz (docs/scale.md).
+GUIDANCE_PERIOD_USEC = 20_000
+
+
+@dataclass(frozen=True, slots=True)
+class _Guidance:
+    """One guidance cycle: when, what it asked, and the arming and mode it left."""
+
+    time_usec: int
+    setpoint: ControlSetpoint | None
+    armed: bool
+    mode: FlightMode
 
 
 @dataclass
@@ -58,6 +72,7 @@ class FlightComputer:
         self.nav: NavState | None = None
         self.last_output: Actuators = IDLE
         self._was_armed = False
+        self._guidance: _Guidance | None = None  # the last guidance cycle's setpoint
         self._last_cycle_usec: int | None = None
         self._refused_run = 0  # consecutive samples the clock refused, advancing among themselves
         self._refused_last_usec: int | None = None
@@ -157,7 +172,7 @@ class FlightComputer:
         self.nav = nav
         cmd = self.commander
         cmd.check_estimate(self.estimator.trust == Trust.TRUSTED, sample.time_usec)
-        setpoint = cmd.update(nav, self.estimator.gps_ok(sample.time_usec), self.estimator.imu_failed)
+        setpoint = self._guidance_setpoint(nav, sample.time_usec)
         if cmd.armed and not self._was_armed:
             self.controller.reset()
         self._was_armed = cmd.armed
@@ -171,6 +186,19 @@ class FlightComputer:
         self.last_output = out
         return self._answer(sample.time_usec, out)
 
+    def _guidance_setpoint(self, nav: NavState, time_usec: int) -> ControlSetpoint | None:
+        """The commander's setpoint: made afresh every GUIDANCE_PERIOD_USEC, or at once when the arming or the
+        mode changed since (a GCS command between cycles); in between, the last one carried along its rates."""
+        cmd, last = self.commander, self._guidance
+        if (last is None or time_usec - last.time_usec >= GUIDANCE_PERIOD_USEC or time_usec < last.time_usec
+                or (cmd.armed, cmd.mode) != (last.armed, last.mode)):  # fmt: skip
+            setpoint = cmd.update(nav, self.estimator.gps_ok(time_usec), self.estimator.imu_failed)
+            self._guidance = _Guidance(time_usec, setpoint, cmd.armed, cmd.mode)
+            return setpoint
+        if last.setpoint is None:
+            return None
+        return carried(last.setpoint, (time_usec - last.time_usec) * 1e-6)
+
     def _restart(self) -> None:
         """A simulation reset: nothing timed or placed before it may leak into the new run (a lockstep run must
         depend on the seed alone, not on how long this FCC ran before the plant restarted). The estimator resets
@@ -181,6 +209,7 @@ class FlightComputer:
         self.last_gps = None
         self.last_output = IDLE
         self._was_armed = False
+        self._guidance = None
         self.controller.reset()
         self.commander.restart()
         self.known = ObstacleSet.empty()  # placed again in the new origin with the first fix (on_gps)

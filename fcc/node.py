@@ -27,6 +27,7 @@ from fcc.gcs_link.signing import LinkSigning, SigningKeyError
 from fcc.params import ParamError
 from hil_bridge.contract import GpsFix, ObstacleScan, SensorSample, TrafficReport
 from hil_bridge.endpoint import MavEndpoint
+from hil_bridge.runtime import prepare_hot_loop
 from hil_bridge.serial_line import DeviceError, LinkClosed, open_serial_device
 
 DEFAULT_GCS = "udpout:127.0.0.1:14550"  # where QGroundControl listens
@@ -60,6 +61,7 @@ class FccNode:
         self.stop_requested = True
 
     def run(self, duration_s: float | None = None) -> None:
+        prepare_hot_loop()
         end = None if duration_s is None else time.monotonic() + duration_s
         while not self.stop_requested and (end is None or time.monotonic() < end):
             hil_fd = self.hil.fileno() if self.hil_open else None

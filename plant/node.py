@@ -23,6 +23,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from hil_bridge.contract import GpsFix
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
+from hil_bridge.runtime import prepare_hot_loop
 from hil_bridge.serial_line import LinkClosed, VirtualSerialLine
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_config
 from plant.flightgear.sender import FlightGearConfig, FlightGearSender
@@ -97,6 +98,7 @@ class PlantNode:
         self.stop_requested = True
 
     def run(self) -> None:
+        prepare_hot_loop()
         sim, server, opt = self.sim, self.server, self.options
         end_usec = None if opt.duration_s is None else round(opt.duration_s * 1e6)
         pause_usec = None if opt.pause_at_s is None else round(opt.pause_at_s * 1e6)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import signal
 import socket
@@ -108,7 +109,10 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         if options.answer_timeout_s is not None or options.lockstep:
             timeout_s = options.answer_timeout_s if options.answer_timeout_s is not None else LOCKSTEP_ANSWER_TIMEOUT_S
             plant_cmd += ["--answer-timeout-s", str(timeout_s)]
-        plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # One BLAS thread per process: the bench runs many small-array processes on few cores, where OpenBLAS's
+        # idle worker threads (one per core, in each process) spin and take CPU from the others.
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")}
+        plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr, echo=options.flightgear is not None)
         fccs: dict[int, subprocess.Popen[str]] = {}
         links: dict[int, gcs.Link] = {}
@@ -127,7 +131,7 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                 for url in options.extra_gcs:
                     cmd += ["--gcs", url]
                 log = open(out / f"fcc{s}.log", "w")  # noqa: SIM115 - the process owns it until it exits
-                fccs[s] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
+                fccs[s] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, env=env)
                 links[s] = gcs.connect(f"udpin:127.0.0.1:{port}")
             _wait(lambda: plant_out.has("paused at") or plant.poll() is not None, 120.0, "the plant's set-up pause")
             if plant.poll() is not None:

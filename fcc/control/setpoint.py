@@ -14,6 +14,7 @@ origin at home: `down_m` is minus the height above home.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 NE = tuple[float, float]
@@ -30,6 +31,26 @@ class ControlSetpoint:
 
 
 HOLD = ControlSetpoint()  # hold position, height and heading where they are
+
+
+def carried(sp: ControlSetpoint, elapsed_s: float) -> ControlSetpoint:
+    """The setpoint ``elapsed_s`` after it was made, each target moved on by its own rate (its feed-forward).
+
+    Guidance runs slower than the control loop that follows it (fcc.core): between two guidance cycles the
+    controller tracks a target that keeps moving as commanded, not one that jumps at each guidance cycle.
+    """
+    if elapsed_s <= 0.0:
+        return sp
+    pos, vel, down, climb, yaw, yaw_rate = (sp.position_ne_m, sp.velocity_ne_m_s, sp.down_m, sp.climb_rate_m_s,
+                                            sp.yaw_rad, sp.yaw_rate_rad_s)  # fmt: skip
+    moved = False
+    if pos is not None and vel is not None and math.isfinite(vel[0]) and math.isfinite(vel[1]):
+        pos, moved = (pos[0] + vel[0] * elapsed_s, pos[1] + vel[1] * elapsed_s), True
+    if down is not None and climb is not None and math.isfinite(climb):
+        down, moved = down - climb * elapsed_s, True  # climb is + up, down is + down
+    if yaw is not None and yaw_rate is not None and math.isfinite(yaw_rate):
+        yaw, moved = math.remainder(yaw + yaw_rate * elapsed_s, math.tau), True
+    return ControlSetpoint(pos, vel, down, climb, yaw, yaw_rate) if moved else sp
 
 
 @dataclass(frozen=True, slots=True)

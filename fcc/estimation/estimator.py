@@ -344,12 +344,15 @@ def _imu_sample_ok(s: SensorSample) -> bool:
     need = FIELD_ACCEL | FIELD_GYRO
     if s.fields_updated & need != need:
         return False
-    a, w, m = s.accel_frd_m_s2, s.gyro_frd_rad_s, s.mag_frd_gauss
-    if not (_finite(a) and _finite(w) and _finite(m) and math.isfinite(s.pressure_alt_m)):
+    # Chained comparisons, no generators (every cycle): NaN fails every comparison, so these also refuse it.
+    ax, ay, az = s.accel_frd_m_s2
+    gx, gy, gz = s.gyro_frd_rad_s
+    mx, my, mz = s.mag_frd_gauss
+    a, w, m = MAX_ACCEL_M_S2, MAX_GYRO_RAD_S, MAX_MAG_GAUSS
+    if not (-a <= ax <= a and -a <= ay <= a and -a <= az <= a and -w <= gx <= w and -w <= gy <= w
+            and -w <= gz <= w and -m <= mx <= m and -m <= my <= m and -m <= mz <= m):  # fmt: skip
         return False
-    if max(abs(x) for x in a) > MAX_ACCEL_M_S2 or max(abs(x) for x in w) > MAX_GYRO_RAD_S:
-        return False
-    if max(abs(x) for x in m) > MAX_MAG_GAUSS:
+    if not math.isfinite(s.pressure_alt_m):
         return False
     if s.fields_updated & FIELD_ABS_PRESSURE:
         lo, hi = PRESSURE_RANGE_HPA
