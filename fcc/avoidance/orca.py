@@ -13,8 +13,12 @@ for our own agent is the command. The picture becomes, in RVO2's terms:
 RVO2 builds a tree over the obstacle polygons (``process_obstacles``), which costs milliseconds for ten circles,
 and cannot remove an obstacle: so the simulator is built again only when the static obstacles change (one comes
 or goes, or a scan cluster's circle moved or grew by more than ``rebuild_tolerance_m``); a new picture with the same
-static obstacles (a scan, an ADS-B report: 10-20 Hz) only clears and re-adds the agents. Each cycle moves the
-agents to where the picture extrapolates them, runs one ``do_step`` and reads our new velocity.
+static obstacles (a scan, an ADS-B report: 10-20 Hz) reuses the simulator's agents. They are never removed:
+pyrvo's ``clear_agents`` deletes the agents but leaves RVO2's k-d tree holding pointers to them, so the next
+``do_step`` reads freed memory and its answer depends on the process's heap (docs/avoidance.md). The agents only
+grow in number, one per agent of the busiest picture so far; a slot the picture does not need is parked far away,
+still. Only our own agent's answer is read, so only it looks for agent neighbours. Each cycle moves the agents to
+where the picture extrapolates them, runs one ``do_step`` and reads our new velocity.
 ORCA assumes the other agents share the avoidance: the other RUAVs do when they fly ORCA too, the movers do not (a
 known limit of ORCA against non-cooperative obstacles, kept as it is). RVO2 computes in float32, x = east,
 y = north (its polygons are counter-clockwise in that right-handed frame).
@@ -32,6 +36,7 @@ from fcc.avoidance.base import SAFETY_MARGIN_M, AvoidanceCommand
 from fcc.avoidance.obstacles import ALL_SOURCES, RUAV_RADIUS_M, TRAFFIC, ObstacleSet
 
 NE = tuple[float, float]
+PARKED_XY_M = (1.0e7, 1.0e7)  # where an unused agent slot waits: beyond any neighbour distance of a local frame
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,6 +74,7 @@ class OrcaAvoider:
         self._sim: pyrvo.RVOSimulator | None = None
         self._agents = np.zeros(0, dtype=np.int64)  # picture indices that are agents, in RVO2 agent order 1..
         self._own = 0
+        self._slots = 0  # RVO2 agents beside our own in the simulator (used or parked): never fewer
         self._static: tuple[list[tuple[int, int]], np.ndarray, np.ndarray] | None = None  # the polygons' circles
         self.builds = 0  # simulators built (the expensive part), for the bench and tests
 
@@ -95,9 +101,7 @@ class OrcaAvoider:
         ids = list(zip(obstacles.source[polygons].tolist(), obstacles.ids[polygons].tolist(), strict=True))
         c, r = obstacles.centers_ne_m[polygons], obstacles.radii_m[polygons]
         sim = self._sim
-        if sim is not None and p is self._built_with and self._same_static(ids, c, r):
-            sim.clear_agents()  # the same polygons: only the agents are new
-        else:
+        if sim is None or p is not self._built_with or not self._same_static(ids, c, r):
             sim = pyrvo.RVOSimulator()
             sim.set_time_step(p.time_step_s)
             sim.set_agent_defaults(p.neighbor_dist_m, p.max_neighbors, p.time_horizon_s, p.time_horizon_obst_s,
@@ -107,13 +111,20 @@ class OrcaAvoider:
             if ids:
                 sim.process_obstacles()
             self._static = (ids, c.copy(), r.copy())
+            self._own, self._slots = sim.add_agent((0.0, 0.0)), 0
             self.builds += 1
-        self._own = sim.add_agent((0.0, 0.0))
-        for k in np.flatnonzero(agent).tolist():
-            vn, ve = obstacles.velocities_ne_m_s[k].tolist()
-            sim.add_agent((0.0, 0.0), p.neighbor_dist_m, p.max_neighbors, p.time_horizon_s, p.time_horizon_obst_s,
-                          float(obstacles.radii_m[k]), max(float(speed[k]), 0.1), (ve, vn))  # fmt: skip
         self._agents = np.flatnonzero(agent)
+        while self._slots < len(self._agents):  # the same polygons: the agents are reused, never removed
+            sim.add_agent(PARKED_XY_M, p.neighbor_dist_m, 0, p.time_horizon_s, p.time_horizon_obst_s, 0.0, 0.0)
+            self._slots += 1
+        for j, k in enumerate(self._agents.tolist(), start=1):  # position and velocity: each cycle, in update
+            sim.set_agent_radius(j, float(obstacles.radii_m[k]))
+            sim.set_agent_max_speed(j, max(float(speed[k]), 0.1))
+        for j in range(len(self._agents) + 1, self._slots + 1):
+            sim.set_agent_position(j, PARKED_XY_M)
+            sim.set_agent_velocity(j, (0.0, 0.0))
+            sim.set_agent_pref_velocity(j, (0.0, 0.0))
+            sim.set_agent_max_speed(j, 0.0)
         self._sim, self._picture, self._built_with = sim, obstacles, p
 
     def update(

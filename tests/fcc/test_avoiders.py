@@ -5,7 +5,12 @@ commander calls them; OA_ALGO selects them through the parameter registry, and a
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -116,10 +121,12 @@ def test_static_cylinder_ahead_deviates_and_clears(name: str, offset_m: float) -
 
 
 # Khatib's field has no velocity term: at a 10 m/s closing speed it acts too late for a nearly head-on pair (0.3 m
-# offset: contact), so its pair is offset 2 and 3 m. ORCA's pair is not here: through pyrvo its outcome depends on
-# what else the test process has imported (run alone it passes at 0.3-3 m; after the whole suite's collection one
-# agent never starts) — an open bug of the orca avoider, recorded in docs/avoidance.md.
-@pytest.mark.parametrize(("name", "offset_m"), [("apf", 2.0), ("apf", 3.0)])
+# offset: contact), so its pair is offset 2 and 3 m; ORCA's velocity obstacles handle the near head-on one.
+ORCA_HEAD_ON_OFFSETS_M = (0.3, 1.0, 2.0)
+
+
+@pytest.mark.parametrize(("name", "offset_m"), [("apf", 2.0), ("apf", 3.0)] +
+                         [("orca", x) for x in ORCA_HEAD_ON_OFFSETS_M])  # fmt: skip
 def test_head_on_pair_deviates_and_clears(name: str, offset_m: float) -> None:
     make, min_clear = ALGOS[name]
     clearance, a, b = fly_head_on(make, offset_m)
@@ -128,6 +135,65 @@ def test_head_on_pair_deviates_and_clears(name: str, offset_m: float) -> None:
     assert a.max_lateral_m > 0.5 and b.max_lateral_m > 0.5
     blind, _, _ = fly_head_on(NoAvoider, 0.3)
     assert blind < 0.0
+
+
+def orca_head_on_outcomes() -> list[list]:
+    """Every ORCA head-on pair's outcome, exactly: clearance, arrivals, final positions."""
+    out = []
+    for offset_m in ORCA_HEAD_ON_OFFSETS_M:
+        clearance, a, b = fly_head_on(ALGOS["orca"][0], offset_m)
+        out.append([offset_m, clearance, a.arrived, b.arrived, *a.p, *b.p])
+    return out
+
+
+# Two heaps with another history: scipy.signal imported first (what flipped the pair while pyrvo's clear_agents
+# left freed agents in RVO2's k-d tree), and glibc's malloc without its per-thread cache (freed memory reused in
+# another order).
+OTHER_PROCESSES = {
+    "after-scipy-signal": ("import scipy.signal", {}),
+    "no-malloc-tcache": ("", {"GLIBC_TUNABLES": "glibc.malloc.tcache_count=0"}),
+}
+
+
+@pytest.mark.parametrize("process", sorted(OTHER_PROCESSES))
+def test_orca_head_on_pair_does_not_depend_on_the_process(process: str) -> None:
+    """The same pairs flown in a fresh interpreter whose heap has another history give the same figures, bit for
+    bit: RVO2 reads no freed memory (docs/avoidance.md, "ORCA's head-on pair and pyrvo's clear_agents")."""
+    imports, env = OTHER_PROCESSES[process]
+    code = (f"{imports}\nimport json, sys\nsys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+            "from test_avoiders import orca_head_on_outcomes\nprint(json.dumps(orca_head_on_outcomes()))")  # fmt: skip
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env={**os.environ, **env}, check=False)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    there = json.loads(run.stdout.splitlines()[-1])
+    here = orca_head_on_outcomes()
+    assert there == here
+    assert all(arrived_a and arrived_b and clearance >= 1.0 for _, clearance, arrived_a, arrived_b, *_ in here)
+
+
+def test_orca_reuses_its_agents_as_traffic_comes_and_goes() -> None:
+    """Traffic appearing and vanishing (3, 1, 2, 0, 3 targets) over the same static cluster: one simulator, and each
+    cycle's command the one a simulator built afresh for that picture gives (pyrvo's clear_agents, which left the
+    deleted agents in RVO2's k-d tree, would have put phantom targets in it)."""
+    reused = OrcaAvoider()
+    targets = [(8.0, 1.0, 0.0, -3.0), (12.0, -2.0, -1.0, 0.5), (20.0, 4.0, -4.0, -1.0)]  # n, e, vn, ve
+
+    def picture(count: int) -> ObstacleSet:
+        t = targets[:count]
+        return ObstacleSet.build([(15.0, 6.0)] + [(n, e) for n, e, _, _ in t], [2.0] + [R_VEH] * count,
+                                 [(0.0, 0.0)] + [(vn, ve) for _, _, vn, ve in t], [SENSED] + [TRAFFIC] * count,
+                                 0, [5] + list(range(10, 10 + count)), 0)  # fmt: skip
+
+    commands = []
+    for k, count in enumerate([3, 1, 2, 0, 3, 1]):
+        obs = picture(count)
+        for step in range(3):
+            args = ((0.1 * k, 0.0), (4.0, 0.5), (5.0, 0.0), obs, 20_000 * step, 5.0, (80.0, 0.0))
+            got = reused.update(*args)
+            assert got == OrcaAvoider().update(*args), f"{count} targets, step {step}"
+            commands.append(got)
+    assert reused.builds == 1, "the static cluster did not change: the agents were reused"
+    assert any(c.active for c in commands) and len({c.velocity_ne_m_s for c in commands}) > 3
 
 
 def test_apf_dead_ahead_is_its_local_minimum() -> None:
