@@ -1,9 +1,9 @@
 """A scenario flown in one process: the plant's ``Simulation`` and one ``FlightComputer`` per vehicle, no ptys.
 
 The sweep's fast lane (docs/sweep.md). It does what ``ruav-sim`` does, in the same order and at the same simulated
-instants: every vehicle gets the mission and fence ``ruav_sim.runner`` builds (converted item for item to the FCC's
-own ``MissionItem``, as the mission protocol would store them), OA_ALGO and OA_ENABLE as ruav-sim's parameter file
-sets them, is armed and started at ``SETUP_AT_S``; the run ends when every vehicle has landed and disarmed or at
+instants: every vehicle gets the mission and fence ``ruav_sim.plan`` builds for ruav-sim (stored as the mission
+protocol would store them, ``plan.as_stored``), OA_ALGO and OA_ENABLE as ruav-sim's parameter file sets them, is
+armed and started at ``SETUP_AT_S``; the run ends when every vehicle has landed and disarmed or at
 ``duration_s``. It answers with the summary ruav-sim writes (``runner._summary``'s keys) and the truth log's
 columns, so both lanes are scored by the same code (``ruav_sim.metrics``). It also times every call of each
 vehicle's avoider (the cost column of a sweep).
@@ -12,7 +12,6 @@ vehicle's avoider (the cost column of a sweep).
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,19 +21,13 @@ from fcc.avoidance import AvoiderProtocol, algorithm_code
 from fcc.commander import CommandResult
 from fcc.core import FlightComputer
 from fcc.mission import MissionItem
-from gcs import items as gi
 from hil_bridge.contract import ActuatorCommand, GpsFix, ObstacleScan, SensorSample, TrafficReport
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario
 from plant.simulation import Simulation
 from plant.truth_log import TruthLog
-from ruav_sim.runner import SETUP_AT_S, _summary, fence_for, mission_for
-
-
-def fcc_items(items: Iterable[gi.MissionItem], mission_type: int) -> tuple[MissionItem, ...]:
-    """The ground station's items as the FCC stores them after an upload (seq = position in the plan)."""
-    return tuple(MissionItem(seq, it.frame, it.command, it.param1, it.param2, it.param3, it.param4, it.x, it.y, it.z,
-                             0, int(it.autocontinue), mission_type) for seq, it in enumerate(items))  # fmt: skip
+from ruav_sim.plan import as_stored, fence_for, mission_for
+from ruav_sim.runner import SETUP_AT_S, _summary
 
 
 class TimedAvoider:
@@ -85,8 +78,8 @@ def fly(scenario: Scenario, avoider: str = "steering", avoidance: bool = True, d
         fc.apply_params()
         fcs[v.sysid] = fc
     log = TruthLog(None, truth_rate_hz)  # in memory: the lane reads it back, never writes it
-    missions = {s.sysid: fcc_items(mission_for(s, frame), mavlink.MAV_MISSION_TYPE_MISSION) for s in scenario.vehicles}
-    fence = fcc_items(fence_for(scenario, frame), mavlink.MAV_MISSION_TYPE_FENCE)
+    missions = {s.sysid: as_stored(mission_for(s, frame), mavlink.MAV_MISSION_TYPE_MISSION) for s in scenario.vehicles}
+    fence = as_stored(fence_for(scenario, frame), mavlink.MAV_MISSION_TYPE_FENCE)
     last_seq = {s: len(items) - 1 for s, items in missions.items()}
     reached = {s: -1 for s in fcs}
     started = False

@@ -1,11 +1,16 @@
 """A scenario's plans as a ground station uploads them: each vehicle's mission and the known obstacles as fence.
 
-The one plan builder: ``ruav-sim`` uploads these through the mission protocol, and the in-process flight tests
-(tests/flight_harness.py) store the same items in their FCCs, as the upload would.
+The one plan builder: ``ruav-sim`` uploads these through the mission protocol, and the in-process lane
+(``ruav_sim.inprocess``) and flight tests (tests/flight_harness.py) store the same items in their FCCs, as the upload
+would (``as_stored``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
+from fcc.gcs_link.mission_protocol import item_from_int
+from fcc.mission import MissionItem
 from gcs import items as gi
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario, VehicleSpec
@@ -32,3 +37,9 @@ def fence_for(scenario: Scenario, frame: LocalFrame) -> list[gi.MissionItem]:
             p = frame.to_geodetic(obs.center_ne_m[0], obs.center_ne_m[1], 0.0)
             out.append(gi.fence_circle(p.lat_deg, p.lon_deg, obs.radius_m, inclusion=False))
     return out
+
+
+def as_stored(items: Iterable[gi.MissionItem], mission_type: int) -> tuple[MissionItem, ...]:
+    """The items as an FCC stores them once uploaded: each MISSION_ITEM_INT the upload would send (seq = position in
+    the plan), decoded by the FCC's own mission protocol."""
+    return tuple(item_from_int(it.to_message(seq, 1, 1, mission_type)) for seq, it in enumerate(items))
