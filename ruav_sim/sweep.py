@@ -15,6 +15,7 @@ import argparse
 import csv
 import math
 import os
+import re
 import sys
 import tempfile
 import time
@@ -32,6 +33,7 @@ from ruav_sim.runner import SETUP_AT_S
 
 GIVEN = "given"  # the family of a case from --scenarios
 TRACK_RATE_HZ = 2.0  # the positions kept per run for the report's trajectory plots
+FCC_CYCLE = re.compile(r"cycle median (\d+) us p99 (\d+) us")  # in ruav-fcc's summary line as it exits
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,13 +71,14 @@ def run_job(job: Job) -> dict:
         return {**base, "error": str(exc), "wall_s": round(time.monotonic() - wall0, 3)}
     try:
         if job.hil:
-            summary, truth, costs = _fly_hil(job, scenario)
+            summary, truth, cycle_us_p99 = _fly_hil(job, scenario)
+            out = {**base, **metrics.row(summary, truth, scenario, None), "cycle_us_p99": cycle_us_p99, "error": ""}
         else:
             from ruav_sim.inprocess import fly
 
             res = fly(scenario, job.avoider, duration_s=duration_for(scenario))
-            summary, truth, costs = res.summary, res.truth, res.avoider_ns
-        out = {**base, **metrics.row(summary, truth, scenario, costs), "error": ""}
+            out = {**base, **metrics.row(res.summary, res.truth, scenario, res.avoider_ns), "error": ""}
+            truth = res.truth
     except Exception as exc:  # noqa: BLE001 - a run that breaks is a row saying how, the sweep goes on
         last = traceback.extract_tb(exc.__traceback__)[-1]
         return {**base, "error": f"{type(exc).__name__}: {exc} ({Path(last.filename).name}:{last.lineno})",
@@ -97,7 +100,17 @@ def _fly_hil(job: Job, scenario):  # noqa: ANN001, ANN202
                           wall_timeout_s=3600.0, wind=job.wind, turbulence=job.turbulence)  # fmt: skip
         summary = run(Path(job.path), Path(tmp), opts)
         truth = load_truth_log(Path(tmp) / "truth.npz")
-    return summary, truth, None
+        cycle_us_p99 = fcc_cycle_p99_us(Path(tmp))
+    return summary, truth, cycle_us_p99
+
+
+def fcc_cycle_p99_us(run_dir: Path) -> float:
+    """The HIL lane's cost figure: the largest of the FCCs' cycle p99 (microseconds from a sensor sample in to its
+    actuator command out: estimation, control, guidance and the avoider) in their exit lines in RUN_DIR/fccN.log;
+    NaN when no FCC printed one (killed, or it never got a sample)."""
+    p99 = [int(m.group(2)) for log in sorted(run_dir.glob("fcc*.log"))
+           for m in FCC_CYCLE.finditer(log.read_text(errors="replace"))]  # fmt: skip
+    return float(max(p99)) if p99 else math.nan
 
 
 def _track(truth: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
