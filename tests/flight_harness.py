@@ -15,16 +15,14 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from fcc.commander import CommandResult
 from fcc.core import FlightComputer
-from fcc.gcs_link.mission_protocol import item_from_int
 from fcc.mission import MissionItem
 from fcc.nav_state import euler_from_quat
-from gcs import items as gi
 from hil_bridge.contract import ActuatorCommand, GpsFix, ObstacleScan, SensorSample, TrafficReport
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario
 from plant.sensors import SensorParams
 from plant.simulation import Simulation
-from ruav_sim.plan import fence_for, mission_for
+from ruav_sim.plan import as_stored, fence_for, mission_for
 
 REL_INT = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
 
@@ -128,11 +126,6 @@ class InProcessFlight:
         assert fc.arm() is CommandResult.ACCEPTED, list(fc.commander.events)
 
 
-def _as_stored(items: list[gi.MissionItem], sysid: int, mission_type: int) -> tuple[MissionItem, ...]:
-    """The items as the FCC stores them once uploaded: each MISSION_ITEM_INT the upload would send, decoded."""
-    return tuple(item_from_int(it.to_message(seq, sysid, 1, mission_type)) for seq, it in enumerate(items))
-
-
 class StarvedFlight(InProcessFlight):
     """The FCC starved as on a loaded machine: its inputs held back in bursts (the plant flies on with the last
     command), then delivered late at once, some HIL_SENSOR samples of each burst lost. Bursts start at random
@@ -175,12 +168,12 @@ class StarvedFlight(InProcessFlight):
 def scenario_mission(f: InProcessFlight, sysid: int) -> tuple[MissionItem, ...]:
     """What ruav-sim uploads (ruav_sim.plan): take-off at the start, the speed, the waypoints, a landing."""
     spec = f.sim.scenario.vehicles[f.sim.scenario.vehicle_index(sysid)]
-    return _as_stored(mission_for(spec, f.frame), sysid, mavlink.MAV_MISSION_TYPE_MISSION)
+    return as_stored(mission_for(spec, f.frame), mavlink.MAV_MISSION_TYPE_MISSION)
 
 
 def scenario_fence(f: InProcessFlight, sysid: int = 1) -> tuple[MissionItem, ...]:
     """The known obstacles as ruav-sim uploads them (ruav_sim.plan)."""
-    return _as_stored(fence_for(f.sim.scenario, f.frame), sysid, mavlink.MAV_MISSION_TYPE_FENCE)
+    return as_stored(fence_for(f.sim.scenario, f.frame), mavlink.MAV_MISSION_TYPE_FENCE)
 
 
 def fly_scenario(scenario: Scenario, avoidance: bool = True, timeout_s: float = 400.0,

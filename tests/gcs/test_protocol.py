@@ -291,6 +291,10 @@ def test_signing_drops_unsigned_and_wrongly_signed_messages_but_not_heartbeats(t
             with pytest.raises(gcs.MissionTimeoutError):
                 v.upload(mission(2, 90.0))
         assert forged.stats.signature_rejected > 0, "the vehicle's telemetry fails the wrong key too"
+        # 2 links x (a command and a mission count, each sent twice): the vehicle's loop may still be reading them
+        deadline = time.monotonic() + 5.0
+        while veh.server.counters.signature_rejected < 8 and time.monotonic() < deadline:
+            time.sleep(0.05)
         rejected = veh.server.counters.signature_rejected
         assert rejected >= 8 and veh.server.counters.commands == commands_before, veh.server.counters
         assert stored(veh, MISSION) == mission(5), "nothing unsigned reached the plans"
