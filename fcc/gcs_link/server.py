@@ -271,6 +271,8 @@ class GcsServer:
             first = int(p[0]) if math.isfinite(p[0]) and p[0] > 0 else None
             return cmd.start_mission(first)
         if command == M.MAV_CMD_DO_SET_MODE:
+            if not (math.isfinite(p[0]) and math.isfinite(p[1])):  # int(inf) raises (tools/mavfuzz.py found it)
+                return M.MAV_RESULT_DENIED
             if not (int(p[0]) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED):
                 return M.MAV_RESULT_DENIED
             try:

@@ -183,6 +183,24 @@ def test_unknown_and_refused_commands_are_answered_with_their_result(pair) -> No
     assert exc2.value.result == M.MAV_RESULT_DENIED and exc2.value.command_name == "MAV_CMD_COMPONENT_ARM_DISARM"
 
 
+@pytest.mark.parametrize("bad", [math.inf, -math.inf, math.nan])
+def test_a_command_with_non_finite_params_is_denied_and_the_vehicle_answers_on(pair, bad: float) -> None:
+    """Commands with inf or NaN where integers are meant (tools/mavfuzz.py found DO_SET_MODE param1 = inf raising
+    in int()): each is answered with a result, never an exception; the mode stays."""
+    veh, link, v = pair
+    mode = veh.fc.commander.mode
+    for command in (M.MAV_CMD_DO_SET_MODE, M.MAV_CMD_MISSION_START, M.MAV_CMD_DO_SET_MISSION_CURRENT,
+                    M.MAV_CMD_REQUEST_MESSAGE, M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAV_CMD_COMPONENT_ARM_DISARM,
+                    M.MAV_CMD_DO_CHANGE_SPEED, M.MAV_CMD_NAV_TAKEOFF):  # fmt: skip
+        for params in ((bad, 4.0), (1.0, bad), (bad,) * 7):
+            ack = v.command_long(command, *params)  # some take a non-finite spare param: any result, answered
+            assert ack.result is not None, (command, params)
+            if command == M.MAV_CMD_DO_SET_MODE:
+                assert ack.result == M.MAV_RESULT_DENIED
+    assert veh.fc.commander.mode == mode
+    assert v.command_long(31999).result == M.MAV_RESULT_UNSUPPORTED, "still answering"
+
+
 def test_a_retried_command_long_is_answered_again_but_not_executed_twice() -> None:
     """Counts and order only: how many retries a loaded machine needs does not matter, each is answered and none
     is executed again (the replies the vehicle sent are counted at the relay)."""
