@@ -10,6 +10,9 @@ A ``VirtualSerialLine`` stands in for an RS232 null-modem cable between two proc
 * paced (8N1: B/10 bytes per second) or with faults, it is two pty pairs bridged by a relay thread that paces each
   direction like a UART and injects the faults; both ends are then tty paths.
 
+Faults are fixed for the line's life (``LineFaults``, per direction) or follow a schedule of ``FaultPhase``s (both
+directions, on a clock the owner gives: the plant's simulated time), docs/reliability.md.
+
 Both pty ends are raw (no echo, no CR/LF translation), so pyserial and pymavlink's ``mavlink_connection`` open
 them exactly as they open a real port.
 """
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import math
 import os
 import select
 import termios
@@ -25,6 +29,7 @@ import threading
 import time
 import tty
 from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -230,22 +235,112 @@ class LineFaults:
 NO_FAULTS = LineFaults()
 
 
+@dataclass(frozen=True, slots=True)
+class FaultPhase:
+    """From ``start_s`` for ``duration_s`` on the line's fault clock, each byte in either direction is lost with
+    probability ``drop_rate`` and has one of its 8 bits flipped with probability ``bit_flip_rate``.
+
+    The law (``phase_fates``): a byte's fate depends on the line's seed, its direction, the clock's instant when
+    the relay took it from its sender (to the microsecond) and its index among the bytes taken at that instant;
+    not on how the bytes were chunked, nor on wall-clock time when the clock is a simulation's.
+    """
+
+    start_s: float
+    duration_s: float
+    drop_rate: float = 0.0
+    bit_flip_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.start_s) and self.start_s >= 0.0):
+            raise ValueError(f"start must be a time >= 0 s, got {self.start_s}")
+        if not (math.isfinite(self.duration_s) and self.duration_s > 0.0):
+            raise ValueError(f"duration must be > 0 s, got {self.duration_s}")
+        for name in ("drop_rate", "bit_flip_rate"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name} must be in [0, 1], got {value}")
+
+    @property
+    def end_s(self) -> float:
+        return self.start_s + self.duration_s
+
+    def covers(self, t_s: float) -> bool:
+        return self.start_s <= t_s < self.end_s
+
+
+def checked_schedule(phases: Sequence[FaultPhase]) -> tuple[FaultPhase, ...]:
+    """The phases in time order; ValueError (one line) when two overlap."""
+    ordered = tuple(sorted(phases, key=lambda p: p.start_s))
+    for a, b in zip(ordered, ordered[1:], strict=False):
+        if b.start_s < a.end_s:
+            raise ValueError(f"fault phases overlap: {a.start_s:g}+{a.duration_s:g} s and {b.start_s:g} s")
+    return ordered
+
+
+_PHASE_KEYS = {"drop": "drop_rate", "bitflip": "bit_flip_rate"}
+
+
+def parse_fault_phase(text: str) -> FaultPhase:
+    """``START_S:DURATION_S:KEY=RATE[,KEY=RATE]``, keys ``drop`` and ``bitflip``: ``10:1:drop=1``,
+    ``11:60:bitflip=0.05``. ValueError with a one-line reason otherwise."""
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise ValueError("expected START_S:DURATION_S:drop=RATE|bitflip=RATE[,...]")
+    try:
+        start_s, duration_s = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ValueError(f"START_S and DURATION_S must be numbers, got {parts[0]!r} and {parts[1]!r}") from None
+    rates: dict[str, float] = {}
+    for item in parts[2].split(","):
+        key, eq, value = item.partition("=")
+        if not eq or key.strip() not in _PHASE_KEYS:
+            raise ValueError(f"{item!r}: expected drop=RATE or bitflip=RATE")
+        try:
+            rates[_PHASE_KEYS[key.strip()]] = float(value)
+        except ValueError:
+            raise ValueError(f"{item!r}: the rate must be a number in [0, 1]") from None
+    return FaultPhase(start_s, duration_s, **rates)
+
+
+def phase_fates(rng: np.random.Generator, n: int, phase: FaultPhase) -> tuple[np.ndarray, np.ndarray]:
+    """For ``n`` bytes in ``phase``: (the bit mask to XOR into each byte, 0 for none; which bytes are kept).
+
+    Two uniform draws per byte, in byte order, so n bytes drawn in one call or in several get the same fates; a
+    flip's bit is the conditional uniform u/rate scaled to 0..7 (one draw decides whether and which bit).
+    """
+    u = rng.random((n, 2))
+    mask = np.zeros(n, dtype=np.uint8)
+    rate = phase.bit_flip_rate
+    if rate > 0.0:
+        flip = u[:, 0] < rate
+        bits = np.minimum((u[flip, 0] / rate * 8).astype(np.int64), 7)
+        mask[flip] = np.left_shift(1, bits)
+    keep = u[:, 1] >= phase.drop_rate
+    return mask, keep
+
+
 @dataclass
 class FaultCounters:
     bytes_in: int = 0
     bytes_dropped: int = 0
     bits_flipped: int = 0
+    bytes_in_phases: int = 0  # bytes that crossed while a FaultPhase was active
 
 
 class _Direction:
     """One direction of the relay: a UART transmit queue with pacing, latency and faults."""
 
-    def __init__(self, src: int, dst: int, rate_b_s: float | None, faults: LineFaults, seed_offset: int) -> None:
+    def __init__(self, src: int, dst: int, rate_b_s: float | None, faults: LineFaults, seed_offset: int,
+                 schedule: tuple[FaultPhase, ...] = (), schedule_seed: Sequence[int] = (0,)) -> None:  # fmt: skip
         self.src = src
         self.dst = dst
         self.rate = rate_b_s
         self.faults = faults
         self.rng = np.random.default_rng([faults.seed, seed_offset])
+        self.schedule = schedule
+        self._schedule_entropy = [*schedule_seed, seed_offset]
+        self._instant_us: int | None = None  # the fault clock's instant the phase generator is keyed on
+        self._phase_rng: np.random.Generator | None = None
         self.queue: deque[tuple[float, bytes]] = deque()  # (time the bytes may start to leave, bytes)
         self.queued_bytes = 0
         self.busy_until = 0.0  # when the UART finishes the bytes it has already sent
@@ -253,9 +348,12 @@ class _Direction:
         # Wake for at least ~1 ms of bytes at a time: per-byte wake-ups would cost more than the line.
         self.min_burst = 1 if rate_b_s is None else max(1, int(rate_b_s * 0.001))
 
-    def accept(self, data: bytes, now: float) -> None:
+    def accept(self, data: bytes, now: float, fault_t_s: float = -math.inf) -> None:
+        """Take bytes from the sender at ``now`` (wall clock, for pacing and latency); ``fault_t_s`` is the fault
+        clock's time, which picks the schedule's phase."""
         c = self.counters
         c.bytes_in += len(data)
+        data = self._apply_schedule(data, fault_t_s)
         f = self.faults
         if f.drop_rate > 0.0 or f.bit_flip_rate > 0.0:
             buf = np.frombuffer(data, dtype=np.uint8).copy()
@@ -274,6 +372,22 @@ class _Direction:
         if data:
             self.queue.append((now + f.latency_s, data))
             self.queued_bytes += len(data)
+
+    def _apply_schedule(self, data: bytes, t_s: float) -> bytes:
+        phase = next((p for p in self.schedule if p.covers(t_s)), None)
+        if phase is None or not data:
+            return data
+        c = self.counters
+        c.bytes_in_phases += len(data)
+        t_us = round(t_s * 1e6)
+        if t_us != self._instant_us or self._phase_rng is None:  # a new instant: its own generator (phase_fates)
+            self._instant_us = t_us
+            self._phase_rng = np.random.default_rng([*self._schedule_entropy, t_us])
+        mask, keep = phase_fates(self._phase_rng, len(data), phase)
+        buf = np.frombuffer(data, dtype=np.uint8) ^ mask
+        c.bits_flipped += int(np.count_nonzero(mask))
+        c.bytes_dropped += int(keep.size - np.count_nonzero(keep))
+        return buf[keep].tobytes()
 
     def pump(self, now: float) -> float | None:
         """Deliver what has arrived at the far end by ``now``; return when to call again (None: idle)."""
@@ -329,8 +443,9 @@ class VirtualSerialLine:
     """A null-modem cable between the owner (end A) and a peer (end B) that opens ``peer_path``.
 
     ``baud`` with ``paced=True`` limits each direction to baud/10 bytes per second; ``faults_a_to_b`` and
-    ``faults_b_to_a`` inject faults per direction. ``link_path`` makes a symlink to the peer's end (e.g.
-    ``DIR/veh1``), removed again on close.
+    ``faults_b_to_a`` inject faults per direction. ``fault_schedule`` adds time-varying faults on both directions,
+    timed by ``fault_clock_s`` (default: wall-clock seconds since the line was made) and seeded with
+    ``fault_seed``. ``link_path`` makes a symlink to the peer's end (e.g. ``DIR/veh1``), removed again on close.
     """
 
     # A transmit queue of this many bytes per direction before the relay stops reading and the writer's own
@@ -345,8 +460,14 @@ class VirtualSerialLine:
         faults_a_to_b: LineFaults = NO_FAULTS,
         faults_b_to_a: LineFaults = NO_FAULTS,
         link_path: str | os.PathLike[str] | None = None,
+        fault_schedule: Sequence[FaultPhase] = (),
+        fault_clock_s: Callable[[], float] | None = None,
+        fault_seed: Sequence[int] = (0,),
     ) -> None:
         self.baud = baud
+        self.fault_schedule = checked_schedule(fault_schedule)
+        made_at = time.monotonic()
+        self._fault_clock_s = fault_clock_s or (lambda: time.monotonic() - made_at)
         self.paced = paced
         self._fds: list[int] = []
         self._stop = threading.Event()
@@ -362,14 +483,15 @@ class VirtualSerialLine:
         hang_up_after = min(hang_ups) if hang_ups else None
         self._hang_up_at = None if hang_up_after is None else time.monotonic() + hang_up_after
 
-        needs_relay = paced or faults_a_to_b.alters_bytes or faults_b_to_a.alters_bytes or hang_up_after is not None
+        needs_relay = (paced or faults_a_to_b.alters_bytes or faults_b_to_a.alters_bytes or hang_up_after is not None
+                       or bool(self.fault_schedule))  # fmt: skip
         if needs_relay:
             m_a, s_a, self.owner_path = _open_pty()
             self._fds += [m_a, s_a]
             rate = bytes_per_second(baud) if paced else None
             self._directions = [
-                _Direction(m_a, m_b, rate, faults_a_to_b, 0),
-                _Direction(m_b, m_a, rate, faults_b_to_a, 1),
+                _Direction(m_a, m_b, rate, faults_a_to_b, 0, self.fault_schedule, fault_seed),
+                _Direction(m_b, m_a, rate, faults_b_to_a, 1, self.fault_schedule, fault_seed),
             ]
             self._masters = [m_a, m_b]
             self._relay = threading.Thread(target=self._run_relay, name=f"relay {self.peer_path}", daemon=True)
@@ -450,6 +572,7 @@ class VirtualSerialLine:
             except (OSError, ValueError):
                 return  # the fds were closed under us: the line is being hung up
             now = time.monotonic()
+            fault_t_s = self._fault_clock_s() if self.fault_schedule and ready else -math.inf
             for d in dirs:
                 if d.src in ready:
                     try:
@@ -458,7 +581,7 @@ class VirtualSerialLine:
                         continue
                     except OSError:
                         return
-                    d.accept(data, now)
+                    d.accept(data, now, fault_t_s)
 
 
 def _close_quietly(fd: int) -> None:

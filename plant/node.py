@@ -12,10 +12,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import signal
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -23,7 +24,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from hil_bridge.contract import GpsFix
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
-from hil_bridge.serial_line import LinkClosed, VirtualSerialLine
+from hil_bridge.serial_line import FaultPhase, LinkClosed, VirtualSerialLine, checked_schedule, parse_fault_phase
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_config
 from plant.flightgear.sender import FlightGearConfig, FlightGearSender
 from plant.scenario import Scenario, ScenarioError, default_scenario, load_scenario, with_wind_flags
@@ -50,6 +51,7 @@ class PlantOptions:
     summary_json: Path | None = None  # the run's clearances, collisions and paths, written on exit
     flightgear: FlightGearConfig | None = None  # live FlightGear output (docs/flightgear.md)
     gps_outage_s: tuple[float, float] | None = None  # (start, duration) in simulated seconds: no HIL_GPS sent
+    hil_faults: tuple[FaultPhase, ...] = ()  # on every HIL line, both directions, in simulated seconds
 
 
 class PlantNode:
@@ -60,14 +62,16 @@ class PlantNode:
         self.options = options
         self.lines: dict[int, VirtualSerialLine] = {}
         endpoints: dict[int, MavEndpoint] = {}
+        self._restarted = False
         for v in sim.vehicles:
-            line = VirtualSerialLine(baud=options.baud, paced=options.paced, link_path=self.link_path(v.sysid))
+            line = VirtualSerialLine(baud=options.baud, paced=options.paced, link_path=self.link_path(v.sysid),
+                                     fault_schedule=options.hil_faults, fault_clock_s=self._fault_clock_s,
+                                     fault_seed=(options.seed, v.sysid))  # fmt: skip
             self.lines[v.sysid] = line
             endpoints[v.sysid] = MavEndpoint(line.open_owner_end(), v.sysid, PLANT_COMPONENT_ID)
         self.server = LockstepServer(endpoints, answer_timeout_s=options.answer_timeout_s, step_usec=sim.step_usec)
         self.stop_requested = False
         self.resume_requested = False
-        self._restarted = False
         self.missed_cycles: dict[int, int] = {}  # real time: the answer to the previous step was not there
         self.missed_deadlines: dict[int, int] = {}  # real time: steps that started late or lacked that answer
         self.late_start_steps = 0  # real time: steps that started more than one period after they were due
@@ -89,6 +93,15 @@ class PlantNode:
         if outage is not None and outage[0] <= sim.time_s < outage[0] + outage[1]:
             out = {vid: [m for m in values if not isinstance(m, GpsFix)] for vid, values in out.items()}
         return out
+
+    def _fault_clock_s(self) -> float:
+        """The lines' fault clock (``--hil-fault``): simulated time of the run proper. Read by the relay threads
+        when they take bytes: in lockstep the plant does not advance until the answer to the step's sensors has
+        crossed the line, so a step's bytes in both directions meet the same instant. Before the lockstep restart
+        (FCCs still connecting) no phase applies."""
+        if self.options.lockstep and not self._restarted:
+            return -math.inf
+        return self.sim.time_s
 
     def link_path(self, sysid: int) -> Path:
         return self.options.pty_dir / f"veh{sysid}"
@@ -259,6 +272,7 @@ class PlantNode:
                 "ground_contacts": [{"t_s": round(t, 3), "down_m_s": round(vd, 3)}
                                     for sid, t, vd in self.ground_contacts if sid == v.sysid],
                 "fixed_inputs": v.fixed_inputs,
+                "line_faults": self._line_faults(v.sysid),
             })
         return {
             "scenario": sim.scenario.name,
@@ -276,6 +290,11 @@ class PlantNode:
             "flight_cpu_s": round(time.process_time() - self.flight_started_cpu_s, 3),  # from the end of set-up
             "flight_sim_s": round(sim.time_s - self.flight_started_sim_s, 3),
         }
+
+    def _line_faults(self, sysid: int) -> dict[str, dict[str, int]]:
+        """What the line's faults did, by direction (zeros without faults)."""
+        to_fcc, from_fcc = self.lines[sysid].fault_counters
+        return {"to_fcc": asdict(to_fcc), "from_fcc": asdict(from_fcc)}
 
     def _flight_rtf(self) -> float | None:
         """Simulated over wall time from the end of the set-up pause (without one, from the start) to now."""
@@ -318,7 +337,25 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--turbulence", metavar="LEVEL", help="Dryden turbulence: none, light, moderate or severe")
     p.add_argument("--gps-outage", type=float, nargs=2, metavar=("START_S", "DURATION_S"),
                    help="send no HIL_GPS from START_S for DURATION_S of simulated time (a GPS loss)")
+    p.add_argument("--hil-fault", action="append", default=[], metavar="START_S:DURATION_S:drop=R|bitflip=R",
+                   help="faults on every HIL line, both directions, from START_S for DURATION_S of simulated time: "
+                        "drop=R loses each byte with probability R, bitflip=R flips one bit of each byte with "
+                        "probability R (e.g. 10:1:drop=1); repeatable, phases must not overlap")
     return p.parse_args(argv)
+
+
+def hil_fault_schedule(texts: list[str]) -> tuple[FaultPhase, ...]:
+    """The ``--hil-fault`` phases; ValueError naming the flag and the bad value."""
+    phases = []
+    for text in texts:
+        try:
+            phases.append(parse_fault_phase(text))
+        except ValueError as exc:
+            raise ValueError(f"--hil-fault {text}: {exc}") from None
+    try:
+        return checked_schedule(phases)
+    except ValueError as exc:
+        raise ValueError(f"--hil-fault: {exc}") from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -332,6 +369,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.vehicles is not None and args.vehicles != len(scenario.vehicles):
         print(f"ruav-plant: --vehicles {args.vehicles} but {args.scenario} has {len(scenario.vehicles)}",
               file=sys.stderr)
+        return 2
+    try:
+        hil_faults = hil_fault_schedule(args.hil_fault)
+    except ValueError as exc:
+        print(f"ruav-plant: {exc}", file=sys.stderr)
         return 2
     seed = args.seed if args.seed is not None else scenario.seed
     if args.model == "jsbsim":
@@ -349,7 +391,7 @@ def main(argv: list[str] | None = None) -> int:
         pty_dir=args.pty_dir, lockstep=args.lockstep, rate_hz=args.rate_hz, baud=args.baud, paced=args.paced,
         seed=seed, duration_s=args.duration_s, answer_timeout_s=args.answer_timeout_s, truth_log=args.truth_log,
         pause_at_s=args.pause_at_s, summary_json=args.summary_json, flightgear=flightgear_config(args),
-        gps_outage_s=tuple(args.gps_outage) if args.gps_outage else None,
+        gps_outage_s=tuple(args.gps_outage) if args.gps_outage else None, hil_faults=hil_faults,
     )  # fmt: skip
     try:
         node = PlantNode(sim, options)

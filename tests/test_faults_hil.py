@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import signal
 import subprocess
 import sys
@@ -263,3 +264,62 @@ def test_plant_killed_fcc_stays_up_and_flies_again_on_a_new_plant(tmp_path: Path
     assert "Traceback" not in results["fcc1"][2] + results["plant"][2]
     assert "HIL link closed" in results["fcc1"][2] and "HIL link reopened" in results["fcc1"][2]
     assert texts.count("Armed") == 2, texts
+
+
+# The HIL line corrupted mid-mission (docs/reliability.md, "The HIL line corrupted"): a 1 s dropout (every byte of
+# both directions lost), then 60 s of bit flips, both from simulated instants, while the vehicle flies a leg.
+DROPOUT_AT_S, DROPOUT_FOR_S = 14.0, 1.0
+CORRUPT_FOR_S = 60.0
+HIL_SENSOR_FRAME_B = 76  # a HIL_SENSOR frame on the wire (MAVLink 2, its zero `id` extension trimmed)
+# 5 % of HIL_SENSOR frames corrupted: a per-byte rate r with 1 - (1 - r)^76 = 0.05 (r = 6.75e-4). At a literal 5 %
+# of bytes, 98 % of sensor frames and 99 % of actuator frames would be lost: no control loop closes over that.
+FRAME_CORRUPTION = 0.05
+BIT_FLIP_RATE = 1.0 - (1.0 - FRAME_CORRUPTION) ** (1.0 / HIL_SENSOR_FRAME_B)
+ANSWER_TIMEOUT_S = 0.02  # each lost frame holds lockstep this long (wall): 0.5 s would make the run ~15x slower
+LANDED_MAX_DOWN_M_S = 1.5  # a touchdown, not a fall (LND_SLOW_M_S is 0.5 m/s)
+FCC_SUMMARY = re.compile(r"hil rx (\d+) tx (\d+) crc (\d+) gaps (\d+).*skipped (\d+)")
+
+
+def test_hil_line_dropout_then_corruption_mid_mission_completes(tmp_path: Path) -> None:
+    """The FCC's HIL-silent failsafe trips in the dropout (1 s of simulated silence is its threshold) and the vehicle
+    holds when sensors return (docs/fcc.md, "Failsafes"); the GCS resumes the mission, which completes under
+    corruption with a soft touchdown; the line's counters, the FCC's and the plant's MAVLink counters and the
+    plant's late steps show what was lost."""
+    bench = Bench(tmp_path, 1, "--answer-timeout-s", str(ANSWER_TIMEOUT_S),
+                  "--hil-fault", f"{DROPOUT_AT_S}:{DROPOUT_FOR_S}:drop=1",
+                  "--hil-fault", f"{DROPOUT_AT_S + DROPOUT_FOR_S}:{CORRUPT_FOR_S}:bitflip={BIT_FLIP_RATE:.6g}")
+    try:
+        v = bench.vehicles[1]
+        bench.fly({1: out_and_back(1, 40.0)})
+        bench.wait(lambda: "HIL link back: holding" in bench.status_texts(1), 120, "the hold after the dropout")
+        assert v.start_mission().accepted  # the operator resumes: MISSION_START from the current item
+        bench.wait(lambda: v.state.mission.last_reached == 3 and not v.state.armed, 240,
+                   f"the mission under corruption ({bench.status_texts(1)[-6:]})")  # fmt: skip
+        texts = bench.status_texts(1)
+    finally:
+        results = bench.close()
+    assert "Traceback" not in results["fcc1"][2] + results["plant"][2]
+    assert "HIL link silent: no sensor data" in texts, texts
+    summary = json.loads(bench.summary.read_text())
+    veh = summary["vehicles"][0]
+    assert summary["sim_time_s"] < DROPOUT_AT_S + DROPOUT_FOR_S + CORRUPT_FOR_S, "landed while still corrupted"
+    assert veh["collisions"] == 0
+    assert [c["down_m_s"] for c in veh["ground_contacts"]] and all(
+        c["down_m_s"] < LANDED_MAX_DOWN_M_S for c in veh["ground_contacts"]), veh["ground_contacts"]  # fmt: skip
+    down, up = veh["line_faults"]["to_fcc"], veh["line_faults"]["from_fcc"]
+    fcc = FCC_SUMMARY.search(results["fcc1"][1])
+    assert fcc is not None, results["fcc1"][1]
+    fcc_rx, _, fcc_crc, fcc_gaps, fcc_skipped = map(int, fcc.groups())
+    link = veh["link"]
+    print(f"\n  line to the FCC: {down}; from it: {up}\n  FCC: rx {fcc_rx} crc {fcc_crc} gaps {fcc_gaps} samples "
+          f"skipped {fcc_skipped}; plant: {link}, late steps {veh['late_steps']}; sim {summary['sim_time_s']} s, "
+          f"wall {summary['wall_time_s']} s")  # fmt: skip
+    # The dropout: every byte of 1 s of sensors (250 HIL_SENSOR a second at least) lost, and nothing else dropped.
+    assert down["bytes_dropped"] >= 250 * HIL_SENSOR_FRAME_B
+    corrupted = down["bytes_in_phases"] - down["bytes_dropped"]  # the bytes that crossed in the corruption phase
+    expected = corrupted * BIT_FLIP_RATE
+    assert abs(down["bits_flipped"] - expected) < 5 * math.sqrt(expected), "the rate flipped is the rate asked"
+    assert fcc_skipped >= 250, "the FCC's clock shows the dropout's samples missing"
+    # Each flipped bit costs its frame: seen as a checksum failure (or, in a start or length byte, as a lost frame).
+    assert 0 < fcc_crc <= down["bits_flipped"] and 0 < link["crc_errors"] <= up["bits_flipped"]
+    assert veh["late_steps"] >= link["crc_errors"], "every corrupted answer held lockstep"

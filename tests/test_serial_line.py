@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import math
 import os
 import termios
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import serial
 from pymavlink import mavutil
@@ -15,12 +18,15 @@ from pymavlink.dialects.v20 import common as mavlink
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.serial_line import (
     DeviceError,
+    FaultPhase,
     LineFaults,
     LinkClosed,
     VirtualSerialLine,
     _Direction,
     bytes_per_second,
+    checked_schedule,
     open_serial_device,
+    parse_fault_phase,
 )
 
 
@@ -194,3 +200,122 @@ def test_the_pacing_law_on_a_given_clock() -> None:
     finally:
         os.close(r)
         os.close(w)
+
+
+# --- time-varying faults: FaultPhase schedules on a given clock (docs/reliability.md) ---------------------------
+
+
+def pipe_direction(schedule: tuple[FaultPhase, ...], seed: tuple[int, ...] = (0,)) -> tuple[_Direction, int, int]:
+    r, w = os.pipe()
+    os.set_blocking(r, False)
+    os.set_blocking(w, False)
+    return _Direction(-1, w, None, LineFaults(), 0, schedule, seed), r, w
+
+
+def through(d: _Direction, r: int, data: bytes, t_s: float, chunks: int = 1) -> bytes:
+    """``data`` taken by the relay at fault-clock time ``t_s`` in ``chunks`` reads; what reached the far end."""
+    cuts = np.linspace(0, len(data), chunks + 1).astype(int)
+    got = b""
+    for a, b in zip(cuts, cuts[1:], strict=False):
+        d.accept(data[a:b], now=0.0, fault_t_s=t_s)
+        while d.queue:
+            d.pump(0.0)
+            with contextlib.suppress(BlockingIOError):
+                got += os.read(r, 1 << 20)
+    return got
+
+
+def test_fault_phases_act_on_their_interval_of_the_clock_only() -> None:
+    """Before, between and after the phases bytes cross untouched; in a drop=1 phase none do; in a bitflip=1 phase
+    every byte arrives with exactly one bit changed. Counted, exactly."""
+    schedule = checked_schedule([FaultPhase(2.0, 1.0, bit_flip_rate=1.0), FaultPhase(1.0, 1.0, drop_rate=1.0)])
+    d, r, w = pipe_direction(schedule)
+    try:
+        data = bytes(range(256)) * 4
+        assert through(d, r, data, 0.999999) == data
+        assert through(d, r, data, 1.0) == b"" and through(d, r, data, 1.999) == b""
+        flipped = through(d, r, data, 2.5)
+        assert len(flipped) == len(data)
+        assert all(bin(a ^ b).count("1") == 1 for a, b in zip(data, flipped, strict=True))
+        assert through(d, r, data, 3.0) == data, "a phase ends at start + duration, exclusive"
+        c = d.counters
+        assert (c.bytes_in, c.bytes_dropped, c.bits_flipped, c.bytes_in_phases) == (5 * 1024, 2048, 1024, 3072)
+    finally:
+        os.close(r)
+        os.close(w)
+
+
+def test_phase_fates_depend_on_seed_and_instant_not_on_chunking() -> None:
+    """The law: a byte's fate is a function of the seed, the direction, the clock's instant and the byte's index
+    among those taken at it; so a lockstep plant's bytes meet the same fates whatever the machine's load."""
+    schedule = (FaultPhase(0.0, 10.0, drop_rate=0.1, bit_flip_rate=0.05),)
+    data = np.random.default_rng(5).integers(0, 256, 100_000, dtype=np.uint8).tobytes()
+    runs = {}
+    for name, seed, t_s, chunks in [("one read", (1, 1), 3.0, 1), ("many reads", (1, 1), 3.0, 37),
+                                    ("other instant", (1, 1), 3.004, 1), ("other seed", (2, 1), 3.0, 1)]:
+        d, r, w = pipe_direction(schedule, seed)
+        try:
+            runs[name] = (through(d, r, data, t_s, chunks), d.counters)
+        finally:
+            os.close(r)
+            os.close(w)
+    assert runs["one read"] == runs["many reads"]
+    assert runs["other instant"][0] != runs["one read"][0] and runs["other seed"][0] != runs["one read"][0]
+    got, c = runs["one read"]
+    n = len(data)
+    assert len(got) == n - c.bytes_dropped
+    for count, rate in [(c.bytes_dropped, 0.1), (c.bits_flipped, 0.05)]:  # binomial: within 5 sigma
+        assert abs(count - n * rate) < 5 * math.sqrt(n * rate * (1 - rate)), (count, rate)
+
+
+def test_a_line_applies_its_schedule_on_the_clock_it_is_given() -> None:
+    clock = {"t_s": 0.0}
+    with VirtualSerialLine(fault_schedule=(FaultPhase(5.0, 1.0, drop_rate=1.0),),
+                           fault_clock_s=lambda: clock["t_s"]) as line, line.open_owner_end() as owner:  # fmt: skip
+        with open_serial_device(line.peer_path) as peer:
+            owner.write(b"before")
+            assert read_exactly(peer, 6) == b"before"
+            clock["t_s"] = 5.5
+            owner.write(b"lost")
+            peer.write(b"lost too")
+            assert read_exactly(peer, 1, timeout_s=0.3) == b"" and read_exactly(owner, 1, timeout_s=0.3) == b""
+            clock["t_s"] = 6.0
+            owner.write(b"after")
+            assert read_exactly(peer, 5) == b"after"
+            down, up = line.fault_counters
+            assert (down.bytes_dropped, up.bytes_dropped, down.bytes_in) == (4, 8, 15)
+
+
+@pytest.mark.parametrize(("text", "phase"), [
+    ("10:1:drop=1", FaultPhase(10.0, 1.0, drop_rate=1.0)),
+    ("11:60:bitflip=0.05", FaultPhase(11.0, 60.0, bit_flip_rate=0.05)),
+    ("0:2.5:drop=0.1,bitflip=0.001", FaultPhase(0.0, 2.5, drop_rate=0.1, bit_flip_rate=0.001)),
+])  # fmt: skip
+def test_fault_phases_parse(text: str, phase: FaultPhase) -> None:
+    assert parse_fault_phase(text) == phase
+
+
+@pytest.mark.parametrize(("text", "why"), [
+    ("10:1", "expected START_S:DURATION_S"), ("a:1:drop=1", "must be numbers"), ("10:0:drop=1", "duration"),
+    ("-1:1:drop=1", "start"), ("10:1:drop=2", "drop_rate must be in"), ("10:1:flip=0.1", "expected drop=RATE"),
+    ("10:1:drop=x", "must be a number"), ("nan:1:drop=1", "start"),
+])  # fmt: skip
+def test_bad_fault_phases_are_refused_with_the_reason(text: str, why: str) -> None:
+    with pytest.raises(ValueError, match=why):
+        parse_fault_phase(text)
+
+
+def test_overlapping_phases_are_refused() -> None:
+    with pytest.raises(ValueError, match="overlap"):
+        checked_schedule([FaultPhase(10.0, 2.0, drop_rate=1.0), FaultPhase(11.0, 5.0, bit_flip_rate=0.1)])
+    assert len(checked_schedule([FaultPhase(10.0, 1.0, drop_rate=1.0), FaultPhase(11.0, 5.0)])) == 2
+
+
+def test_ruav_plant_refuses_a_bad_hil_fault_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from plant.node import main
+
+    for bad in (["10:1:drop=2"], ["10:2:drop=1", "11:5:bitflip=0.1"]):
+        assert main(["--pty-dir", str(tmp_path), *(a for b in bad for a in ("--hil-fault", b))]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("ruav-plant: --hil-fault"), err
+    assert not any(tmp_path.iterdir()), "nothing was started"
