@@ -268,7 +268,7 @@ def test_plant_killed_fcc_stays_up_and_flies_again_on_a_new_plant(tmp_path: Path
 
 # The HIL line corrupted mid-mission (docs/reliability.md, "The HIL line corrupted"): a 1 s dropout (every byte of
 # both directions lost), then 60 s of bit flips, both from simulated instants, while the vehicle flies a leg.
-DROPOUT_AT_S, DROPOUT_FOR_S = 14.0, 1.0
+DROPOUT_AT_S, DROPOUT_FOR_S = 12.0, 1.0  # on the way out: airborne 2-3 s after the climb
 CORRUPT_FOR_S = 60.0
 HIL_SENSOR_FRAME_B = 76  # a HIL_SENSOR frame on the wire (MAVLink 2, its zero `id` extension trimmed)
 # 5 % of HIL_SENSOR frames corrupted: a per-byte rate r with 1 - (1 - r)^76 = 0.05 (r = 6.75e-4). At a literal 5 %
@@ -280,19 +280,49 @@ LANDED_MAX_DOWN_M_S = 1.5  # a touchdown, not a fall (LND_SLOW_M_S is 0.5 m/s)
 FCC_SUMMARY = re.compile(r"hil rx (\d+) tx (\d+) crc (\d+) gaps (\d+).*skipped (\d+)")
 
 
+def corrupted_line_bench(tmp: Path, bit_flip_rate: float, *plant_args: str) -> Bench:
+    """The dropout, then ``bit_flip_rate`` per byte for CORRUPT_FOR_S, on the HIL line of one vehicle."""
+    return Bench(tmp, 1, "--answer-timeout-s", str(ANSWER_TIMEOUT_S),
+                 "--hil-fault", f"{DROPOUT_AT_S}:{DROPOUT_FOR_S}:drop=1",
+                 "--hil-fault", f"{DROPOUT_AT_S + DROPOUT_FOR_S}:{CORRUPT_FOR_S}:bitflip={bit_flip_rate:.6g}",
+                 *plant_args)  # fmt: skip
+
+
+def flipped_as_asked(counters: dict[str, int], rate: float) -> bool:
+    """The bits flipped in the corruption phase (the dropout drops every byte of its own) are the binomial count
+    of the rate asked, within 5 sigma."""
+    expected = (counters["bytes_in_phases"] - counters["bytes_dropped"]) * rate
+    return abs(counters["bits_flipped"] - expected) < 5 * math.sqrt(expected)
+
+
+AFTER_THE_DROPOUT = ("HIL link back: holding", "GPS lost: landing")
+
+
+def resume_after_the_dropout(bench: Bench, v: gcs.Vehicle, until_flying: bool = True) -> None:
+    """The dropout starves the FCC of sensors and of GPS for 1 s: its HIL-silent failsafe trips, and on the sensors'
+    return it holds, or lands if GPS was declared lost first (FS_GPS_TIMEOUT_S is 1 s too; which comes first
+    depends on the wall clock). The operator resumes the mission (MISSION_START: from the current item)."""
+    bench.wait(lambda: "HIL link silent: no sensor data" in bench.status_texts(1)
+               and any(t in bench.status_texts(1) for t in AFTER_THE_DROPOUT), 120, "the failsafe of the dropout")
+    deadline = time.monotonic() + 30
+    while True:
+        v.start_mission()
+        if not until_flying or v.state.mode_name == "MISSION":
+            return
+        assert time.monotonic() < deadline, f"never resumed ({bench.status_texts(1)[-6:]})"
+        time.sleep(0.5)
+
+
 def test_hil_line_dropout_then_corruption_mid_mission_completes(tmp_path: Path) -> None:
-    """The FCC's HIL-silent failsafe trips in the dropout (1 s of simulated silence is its threshold) and the vehicle
-    holds when sensors return (docs/fcc.md, "Failsafes"); the GCS resumes the mission, which completes under
+    """The FCC's HIL-silent failsafe trips in the dropout (1 s of silence is its threshold) and the vehicle holds or
+    lands when sensors return (docs/fcc.md, "Failsafes"); the GCS resumes the mission, which completes under
     corruption with a soft touchdown; the line's counters, the FCC's and the plant's MAVLink counters and the
     plant's late steps show what was lost."""
-    bench = Bench(tmp_path, 1, "--answer-timeout-s", str(ANSWER_TIMEOUT_S),
-                  "--hil-fault", f"{DROPOUT_AT_S}:{DROPOUT_FOR_S}:drop=1",
-                  "--hil-fault", f"{DROPOUT_AT_S + DROPOUT_FOR_S}:{CORRUPT_FOR_S}:bitflip={BIT_FLIP_RATE:.6g}")
+    bench = corrupted_line_bench(tmp_path, BIT_FLIP_RATE)
     try:
         v = bench.vehicles[1]
-        bench.fly({1: out_and_back(1, 40.0)})
-        bench.wait(lambda: "HIL link back: holding" in bench.status_texts(1), 120, "the hold after the dropout")
-        assert v.start_mission().accepted  # the operator resumes: MISSION_START from the current item
+        bench.fly({1: out_and_back(1, 30.0)})
+        resume_after_the_dropout(bench, v)
         bench.wait(lambda: v.state.mission.last_reached == 3 and not v.state.armed, 240,
                    f"the mission under corruption ({bench.status_texts(1)[-6:]})")  # fmt: skip
         texts = bench.status_texts(1)
@@ -316,10 +346,42 @@ def test_hil_line_dropout_then_corruption_mid_mission_completes(tmp_path: Path) 
           f"wall {summary['wall_time_s']} s")  # fmt: skip
     # The dropout: every byte of 1 s of sensors (250 HIL_SENSOR a second at least) lost, and nothing else dropped.
     assert down["bytes_dropped"] >= 250 * HIL_SENSOR_FRAME_B
-    corrupted = down["bytes_in_phases"] - down["bytes_dropped"]  # the bytes that crossed in the corruption phase
-    expected = corrupted * BIT_FLIP_RATE
-    assert abs(down["bits_flipped"] - expected) < 5 * math.sqrt(expected), "the rate flipped is the rate asked"
+    assert flipped_as_asked(down, BIT_FLIP_RATE) and flipped_as_asked(up, BIT_FLIP_RATE)
     assert fcc_skipped >= 250, "the FCC's clock shows the dropout's samples missing"
     # Each flipped bit costs its frame: seen as a checksum failure (or, in a start or length byte, as a lost frame).
     assert 0 < fcc_crc <= down["bits_flipped"] and 0 < link["crc_errors"] <= up["bits_flipped"]
     assert veh["late_steps"] >= link["crc_errors"], "every corrupted answer held lockstep"
+
+
+def test_hil_line_at_5_percent_of_bytes_is_a_lost_line(tmp_path: Path) -> None:
+    """At a literal 5 % of bytes 98 % of HIL_SENSOR frames and 99 % of actuator frames are lost (docs/reliability.md):
+    the FCC's failsafes trip but its commands do not reach the vehicle. Asserted: both sides see it (the FCC
+    declares GPS lost, most frames fail its checksum; the plant names the link lost). Printed: what became of the
+    vehicle, which is the last actuators' doing, not the FCC's."""
+    bench = corrupted_line_bench(tmp_path, 0.05, "--duration-s", "45")
+    try:
+        v = bench.vehicles[1]
+        bench.fly({1: out_and_back(1, 30.0)})
+        resume_after_the_dropout(bench, v, until_flying=False)
+        bench.plant.wait(timeout=240)  # it stops at --duration-s, and the FCC with it
+        texts = bench.status_texts(1)
+    finally:
+        results = bench.close()
+    assert "Traceback" not in results["fcc1"][2] + results["plant"][2]
+    veh = json.loads(bench.summary.read_text())["vehicles"][0]
+    down = veh["line_faults"]["to_fcc"]
+    fcc = FCC_SUMMARY.search(results["fcc1"][1])
+    assert fcc is not None, results["fcc1"][1]
+    fcc_crc = int(fcc.group(3))
+    truth = load_truth_log(bench.truth)
+    after = truth["time_s"] >= DROPOUT_AT_S + DROPOUT_FOR_S
+    far_m = np.hypot(truth["north_m"][after], truth["east_m"][after]).max()
+    print(f"\n  5 % of bytes: FCC texts {texts[-6:]}; FCC crc {fcc_crc}; line {down}; plant link lost at "
+          f"{veh['link_lost_at_s']} s, ground contacts {veh['ground_contacts']}, farthest from home {far_m:.0f} m")
+    assert flipped_as_asked(down, 0.05)
+    assert "GPS lost: landing" in texts, texts  # 8.5 % of fixes survive: a second without one comes within seconds
+    # Nearly every frame is hit (several times): most fail their checksum, the rest are lost in their start,
+    # length or id bytes (junk, bad frames, unknown ids).
+    frames_corrupted = (down["bytes_in_phases"] - down["bytes_dropped"]) / HIL_SENSOR_FRAME_B
+    assert fcc_crc > 0.5 * frames_corrupted, (fcc_crc, frames_corrupted)
+    assert veh["link_lost_at_s"] is not None, "the plant names the lost link at the end of the run"
