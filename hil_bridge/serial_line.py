@@ -471,6 +471,7 @@ class VirtualSerialLine:
         self.paced = paced
         self._fds: list[int] = []
         self._stop = threading.Event()
+        self._hang_up_lock = threading.Lock()
         self._relay: threading.Thread | None = None
         self._directions: list[_Direction] = []
         self.hung_up = False
@@ -530,10 +531,11 @@ class VirtualSerialLine:
         self._stop.set()
         if self._relay is not None and self._relay is not threading.current_thread():
             self._relay.join(timeout=2.0)
-        for fd in self._masters:
-            _close_quietly(fd)
-            self._fds.remove(fd)
-        self._masters = []
+        with self._hang_up_lock:  # the relay's own injected hang-up may race a close() from the owner
+            for fd in self._masters:
+                _close_quietly(fd)
+                self._fds.remove(fd)
+            self._masters = []
         if self._owner_end is not None:
             self._owner_end.close()
 
