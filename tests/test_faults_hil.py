@@ -275,7 +275,7 @@ HIL_SENSOR_FRAME_B = 76  # a HIL_SENSOR frame on the wire (MAVLink 2, its zero `
 # of bytes, 98 % of sensor frames and 99 % of actuator frames would be lost: no control loop closes over that.
 FRAME_CORRUPTION = 0.05
 BIT_FLIP_RATE = 1.0 - (1.0 - FRAME_CORRUPTION) ** (1.0 / HIL_SENSOR_FRAME_B)
-ANSWER_TIMEOUT_S = 0.02  # each lost frame holds lockstep this long (wall): 0.5 s would make the run ~15x slower
+ANSWER_TIMEOUT_S = 0.02  # each lost frame holds lockstep this long (wall): 0.5 s would cost ~13 s per simulated s
 LANDED_MAX_DOWN_M_S = 1.5  # a touchdown, not a fall (LND_SLOW_M_S is 0.5 m/s)
 FCC_SUMMARY = re.compile(r"hil rx (\d+) tx (\d+) crc (\d+) gaps (\d+).*skipped (\d+)")
 
