@@ -21,7 +21,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from hil_bridge.contract import GpsFix
+from hil_bridge.contract import ActuatorCommand, GpsFix
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
 from hil_bridge.runtime import prepare_hot_loop
@@ -145,12 +145,16 @@ class PlantNode:
             commands = dict(report.answers)
             if not lockstep:  # the freshest answer that arrived, whatever step it answered
                 for vid, state in server.vehicles.items():
-                    if vid not in commands and state.last_answer is not None:
+                    if vid not in commands and state.last_answer is not None and not state.closed:
                         commands[vid] = state.last_answer
             for vid in report.late:
                 self._log_late(vid)
             for vid in report.closed:
-                print(f"ruav-plant: veh{vid}: link closed", file=sys.stderr)
+                # The FCC is gone (its end hung up): its outputs stopped, and an ESC or governor without a signal
+                # stops the rotor, as on signal loss. A silent FCC whose line is still open holds its last ones.
+                sim.apply(vid, ActuatorCommand(sim.time_usec, armed=False))
+                commands.pop(vid, None)
+                print(f"ruav-plant: veh{vid}: link closed; its rotor stopped", file=sys.stderr)
             self._watch_links_and_ground(sim)
             if self.log is not None:
                 self.log.record(sim.truth())
@@ -208,8 +212,9 @@ class PlantNode:
             lost = state.closed or (state.last_answer is not None and not state.connected)
             if lost and vid not in self.lost_links:
                 self.lost_links[vid] = sim.time_s
-                print(f"ruav-plant: veh{vid}: link lost at t={sim.time_s:.3f} s (no answers; holding its last "
-                      f"actuators)", file=sys.stderr, flush=True)  # fmt: skip
+                what = "hung up; rotor stopped" if state.closed else "no answers; holding its last actuators"
+                print(f"ruav-plant: veh{vid}: link lost at t={sim.time_s:.3f} s ({what})", file=sys.stderr,
+                      flush=True)  # fmt: skip
             elif not lost and vid in self.lost_links and state.connected:
                 del self.lost_links[vid]
                 print(f"ruav-plant: veh{vid}: link back at t={sim.time_s:.3f} s", file=sys.stderr, flush=True)
