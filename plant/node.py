@@ -34,6 +34,10 @@ from plant.truth_log import TruthLog
 
 PLANT_COMPONENT_ID = mavlink.MAV_COMP_ID_USER1  # the simulator is not an autopilot
 LATE_LOG_EVERY_S = 5.0  # at most one "late" log line per vehicle this often (wall clock)
+# A vehicle whose link is lost flies on its last actuators this long (simulated time), then its rotor stops: the
+# FCC's outputs have stopped, and an ESC or a governor stops the motor on signal loss (a loss of about a second is
+# their usual failsafe delay). A link that comes back powers it again with the FCC's answers.
+SIGNAL_LOSS_ROTOR_STOP_S = 1.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,6 +88,7 @@ class PlantNode:
         self.flightgear = (FlightGearSender(options.flightgear, sim.frame, [v.sysid for v in sim.vehicles])
                            if options.flightgear else None)  # fmt: skip
         self.lost_links: dict[int, float] = {}  # sysid -> simulated time its link was lost
+        self.rotor_stopped: set[int] = set()  # lost for SIGNAL_LOSS_ROTOR_STOP_S: the rotor stopped until it is back
         self.ground_contacts: list[tuple[int, float, float]] = []  # (sysid, t_s, vertical speed m/s down)
         self._on_ground: dict[int, tuple[bool, float]] = {}  # sysid -> (on the ground, vertical speed)
 
@@ -145,16 +150,12 @@ class PlantNode:
             commands = dict(report.answers)
             if not lockstep:  # the freshest answer that arrived, whatever step it answered
                 for vid, state in server.vehicles.items():
-                    if vid not in commands and state.last_answer is not None and not state.closed:
+                    if vid not in commands and state.last_answer is not None and vid not in self.rotor_stopped:
                         commands[vid] = state.last_answer
             for vid in report.late:
                 self._log_late(vid)
             for vid in report.closed:
-                # The FCC is gone (its end hung up): its outputs stopped, and an ESC or governor without a signal
-                # stops the rotor, as on signal loss. A silent FCC whose line is still open holds its last ones.
-                sim.apply(vid, ActuatorCommand(sim.time_usec, armed=False))
-                commands.pop(vid, None)
-                print(f"ruav-plant: veh{vid}: link closed; its rotor stopped", file=sys.stderr)
+                print(f"ruav-plant: veh{vid}: link closed", file=sys.stderr)
             self._watch_links_and_ground(sim)
             if self.log is not None:
                 self.log.record(sim.truth())
@@ -212,12 +213,19 @@ class PlantNode:
             lost = state.closed or (state.last_answer is not None and not state.connected)
             if lost and vid not in self.lost_links:
                 self.lost_links[vid] = sim.time_s
-                what = "hung up; rotor stopped" if state.closed else "no answers; holding its last actuators"
-                print(f"ruav-plant: veh{vid}: link lost at t={sim.time_s:.3f} s ({what})", file=sys.stderr,
-                      flush=True)  # fmt: skip
+                print(f"ruav-plant: veh{vid}: link lost at t={sim.time_s:.3f} s (no answers; holding its last "
+                      f"actuators)", file=sys.stderr, flush=True)  # fmt: skip
             elif not lost and vid in self.lost_links and state.connected:
                 del self.lost_links[vid]
+                self.rotor_stopped.discard(vid)
                 print(f"ruav-plant: veh{vid}: link back at t={sim.time_s:.3f} s", file=sys.stderr, flush=True)
+            elif (lost and vid not in self.rotor_stopped
+                  and sim.time_s - self.lost_links[vid] >= SIGNAL_LOSS_ROTOR_STOP_S):  # fmt: skip
+                # No actuator signal for that long: an ESC or governor stops the motor on signal loss.
+                sim.apply(vid, ActuatorCommand(sim.time_usec, armed=False))
+                self.rotor_stopped.add(vid)
+                print(f"ruav-plant: veh{vid}: no actuator signal for {SIGNAL_LOSS_ROTOR_STOP_S:g} s: rotor stopped "
+                      f"at t={sim.time_s:.3f} s", file=sys.stderr, flush=True)  # fmt: skip
         for v in sim.vehicles:
             was, vd_before = self._on_ground.get(v.sysid, (True, 0.0))
             if v.state.on_ground and not was:  # the speed it hit with is the one of the step before

@@ -147,10 +147,10 @@ def test_gps_lost_for_10_s_lands_without_flying_away(tmp_path: Path) -> None:
 
 
 def test_fcc_killed_mid_mission_the_other_completes_and_the_logs_survive(tmp_path: Path) -> None:
-    """One of two FCCs SIGKILLed while its vehicle cruises: the plant goes on (the dead FCC's end hangs up, so its
-    rotor stops, as an ESC without a signal stops it, and the vehicle falls), the other vehicle completes its
-    mission, the plant logs the lost link and the dead vehicle's ground contact, and the killed FCC's tlog reads
-    to within about a second of its death."""
+    """One of two FCCs SIGKILLed while its vehicle cruises: the plant goes on (the dead FCC falls out of lockstep
+    after 10 unanswered steps, its vehicle flies on its last actuators for a second, then its rotor stops, as an ESC
+    without a signal stops it, and it falls), the other vehicle completes its mission, the plant logs the lost link
+    and the dead vehicle's ground contact, and the killed FCC's tlog reads to within about a second of its death."""
     from pymavlink import mavutil
 
     bench = Bench(tmp_path, 2)
