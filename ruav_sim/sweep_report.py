@@ -74,7 +74,7 @@ def _f(x: float, fmt: str = ".2f") -> str:
 
 def table(rows: list[dict], avoiders: list[str], families: list[str]) -> list[str]:
     head = ("| avoider | family | runs | success | collisions | clearance mean (m) | clearance p5 (m) | path/plan "
-            "| time/plan | loops | mean abs yaw rate (deg/s) | avoider p99 (us) | wall s/run | CPU s/run | errors |")
+            "| time/plan | loops | mean abs yaw rate (deg/s) | cycle p99 (us)* | wall s/run | CPU s/run | errors |")
     out = [head, "|" + "---|" * 15]
     for a in avoiders:
         for fam in [*families, "all"]:
@@ -88,6 +88,9 @@ def table(rows: list[dict], avoiders: list[str], families: list[str]) -> list[st
                        f"| {_f(s['path'])} | {_f(s['time'])} | {_f(s['loops'])} | {_f(s['smooth'], '.1f')} "
                        f"| {_f(s['cost'], '.0f')} | {_f(s['wall'], '.1f')} | {_f(s['cpu'], '.1f')} "
                        f"| {s['errors']} |")  # fmt: skip
+    out.append("")
+    out.append("\\* cycle p99: the avoider's own call in the in-process lane, the FCC's whole cycle (estimation, "
+               "control, guidance and the avoider) in the --hil lane (docs/sweep.md): compare within one lane.")
     return out
 
 
