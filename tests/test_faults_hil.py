@@ -353,6 +353,7 @@ def test_hil_line_dropout_then_corruption_mid_mission_completes(tmp_path: Path) 
     assert veh["late_steps"] >= link["crc_errors"], "every corrupted answer held lockstep"
 
 
+@pytest.mark.slow  # a documented outcome rather than a requirement: -m slow runs it
 def test_hil_line_at_5_percent_of_bytes_is_a_lost_line(tmp_path: Path) -> None:
     """At a literal 5 % of bytes 98 % of HIL_SENSOR frames and 99 % of actuator frames are lost (docs/reliability.md):
     the FCC's failsafes trip but its commands do not reach the vehicle. Asserted: both sides see it (the FCC
