@@ -30,7 +30,7 @@ from fcc.fcc_params import avoider_params, commander_params, estimator_config, m
 from fcc.mission import MissionItem
 from fcc.nav_state import NavState
 from fcc.params import ParamRegistry
-from hil_bridge.contract import ActuatorCommand, GpsFix, ObstacleScan, SensorSample, TrafficReport
+from hil_bridge.contract import ActuatorCommand, GpsFix, HilValue, ObstacleScan, SensorSample, TrafficReport
 from hil_bridge.lockstep import HilClock
 
 # Minimum collective, everything else centred: what a disarmed (or idling) helicopter's rotor is given.
@@ -110,6 +110,18 @@ class FlightComputer:
     @property
     def time_usec(self) -> int:
         return self.clock.time_usec or 0
+
+    def deliver(self, value: HilValue) -> ActuatorCommand | None:
+        """One value from the plant, whatever its kind; the answer when it was a HIL_SENSOR (a control cycle)."""
+        if isinstance(value, SensorSample):
+            return self.on_sensor(value)
+        if isinstance(value, GpsFix):
+            self.on_gps(value)
+        elif isinstance(value, ObstacleScan):
+            self.on_obstacle_scan(value)
+        elif isinstance(value, TrafficReport):
+            self.on_traffic(value)
+        return None
 
     def on_gps(self, fix: GpsFix) -> None:
         self.last_gps = fix

@@ -25,7 +25,7 @@ from fcc.fcc_params import make_registry
 from fcc.gcs_link.server import COMPONENT_ID, GcsServer
 from fcc.gcs_link.signing import LinkSigning, SigningKeyError
 from fcc.params import ParamError
-from hil_bridge.contract import GpsFix, ObstacleScan, SensorSample, TrafficReport
+from hil_bridge.contract import SensorSample
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.runtime import prepare_hot_loop
 from hil_bridge.serial_line import DeviceError, LinkClosed, open_serial_device
@@ -123,12 +123,8 @@ class FccNode:
                 if self._cpu_at_arm_s is None and fc.commander.armed:
                     self._cpu_at_arm_s = time.process_time()
                 self.hil.send_value(answer)
-            elif isinstance(value, GpsFix):
-                fc.on_gps(value)
-            elif isinstance(value, ObstacleScan):
-                fc.on_obstacle_scan(value)
-            elif isinstance(value, TrafficReport):
-                fc.on_traffic(value)
+            else:
+                fc.deliver(value)  # GPS, scans, traffic; anything else (a HEARTBEAT) is no input of the FCC's
 
     def _housekeeping(self, now: float) -> None:
         hil_ok = now - self._last_hil_s <= HIL_SILENT_S

@@ -88,12 +88,7 @@ class MavEndpoint:
         """Pack and send one message; False when the line was backed up and the frame was dropped."""
         frame = msg.pack(self.mav)
         self.mav.seq = (self.mav.seq + 1) % 256
-        if not self.line.write(frame):
-            self.stats.tx_dropped += 1
-            return False
-        self.stats.frames_tx += 1
-        self.stats.bytes_tx += len(frame)
-        return True
+        return self._write([frame])
 
     def _fast_frame(self, value: HilValue) -> bytes | None:
         """The value's frame by the fast path, or None when pymavlink must pack it (another type, or signing)."""
@@ -115,20 +110,17 @@ class MavEndpoint:
 
     def send_value(self, value: HilValue) -> bool:
         """Pack and send one contract value; False when the line was backed up and the frame was dropped."""
-        frame = self._frame_of(value)
-        if not self.line.write(frame):
-            self.stats.tx_dropped += 1
-            return False
-        self.stats.frames_tx += 1
-        self.stats.bytes_tx += len(frame)
-        return True
+        return self._write([self._frame_of(value)])
 
     def send_values(self, values: Sequence[HilValue]) -> bool:
         """Pack every value as its own frame and hand them to the line in one write (one system call a step).
 
         False when the line was backed up and the frames were dropped (all of them: never a part of the batch).
         """
-        frames = [self._frame_of(value) for value in values]
+        return self._write([self._frame_of(value) for value in values])
+
+    def _write(self, frames: list[bytes]) -> bool:
+        """The frames to the line in one write, counted; all dropped (and counted) when the line is backed up."""
         data = b"".join(frames)
         if not self.line.write(data):
             self.stats.tx_dropped += len(frames)

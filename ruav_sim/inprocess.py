@@ -21,7 +21,7 @@ from fcc.avoidance import AvoiderProtocol, algorithm_code
 from fcc.commander import CommandResult
 from fcc.core import FlightComputer
 from fcc.mission import MissionItem
-from hil_bridge.contract import ActuatorCommand, GpsFix, ObstacleScan, SensorSample, TrafficReport
+from hil_bridge.contract import ActuatorCommand
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario
 from plant.simulation import Simulation
@@ -91,14 +91,9 @@ def fly(scenario: Scenario, avoider: str = "steering", avoidance: bool = True, d
         for sysid, values in sim.outputs().items():
             fc = fcs[sysid]
             for value in values:
-                if isinstance(value, SensorSample):
-                    commands[sysid] = fc.on_sensor(value)
-                elif isinstance(value, GpsFix):
-                    fc.on_gps(value)
-                elif isinstance(value, ObstacleScan):
-                    fc.on_obstacle_scan(value)
-                elif isinstance(value, TrafficReport):
-                    fc.on_traffic(value)
+                answer = fc.deliver(value)
+                if answer is not None:
+                    commands[sysid] = answer
         if not started and sim.time_usec >= setup_usec:
             started = True
             for sysid, fc in fcs.items():

@@ -17,7 +17,7 @@ from fcc.commander import CommandResult
 from fcc.core import FlightComputer
 from fcc.mission import MissionItem
 from fcc.nav_state import euler_from_quat
-from hil_bridge.contract import ActuatorCommand, GpsFix, ObstacleScan, SensorSample, TrafficReport
+from hil_bridge.contract import ActuatorCommand, SensorSample
 from hil_bridge.geo import LocalFrame
 from plant.scenario import Scenario
 from plant.sensors import SensorParams
@@ -61,16 +61,7 @@ class InProcessFlight:
 
     def deliver(self, sysid: int, value: object) -> ActuatorCommand | None:
         """One message from the plant to its FCC; the answer to a HIL_SENSOR."""
-        fc = self.fcs[sysid]
-        if isinstance(value, SensorSample):
-            return fc.on_sensor(value)
-        if isinstance(value, GpsFix):
-            fc.on_gps(value)
-        elif isinstance(value, ObstacleScan):
-            fc.on_obstacle_scan(value)
-        elif isinstance(value, TrafficReport):
-            fc.on_traffic(value)
-        return None
+        return self.fcs[sysid].deliver(value)
 
     def record(self) -> None:
         for v in self.sim.vehicles:

@@ -14,7 +14,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from fcc.commander import CommandResult
 from fcc.core import FlightComputer
 from fcc.mission import MissionItem
-from hil_bridge.contract import ActuatorCommand, GpsFix, HilValue, ObstacleScan, SensorSample, TrafficReport
+from hil_bridge.contract import ActuatorCommand, HilValue
 from plant.scenario import default_scenario
 from plant.simulation import Simulation
 from tests.flight_harness import REL_INT
@@ -23,14 +23,7 @@ from tests.flight_harness import REL_INT
 def feed(fc: FlightComputer, values: list[HilValue]) -> ActuatorCommand | None:
     answer = None
     for value in values:
-        if isinstance(value, SensorSample):
-            answer = fc.on_sensor(value)
-        elif isinstance(value, GpsFix):
-            fc.on_gps(value)
-        elif isinstance(value, ObstacleScan):
-            fc.on_obstacle_scan(value)
-        elif isinstance(value, TrafficReport):
-            fc.on_traffic(value)
+        answer = fc.deliver(value) or answer
     return answer
 
 
