@@ -7,7 +7,7 @@ Sources, cited per field:
   [ISA] International Standard Atmosphere, sea level.
   [P]   a choice of this project (no source claims it), kept physically plausible and documented in docs/plant-model.md.
 A value marked *unconfirmed* is quoted from [G] but was not checked against a primary source
-(see /work/shared/reference/notes.md, "Small-scale helicopter parameters").
+(docs/plant-model.md, "Parameters and their sources", marks them *u*).
 """
 
 from __future__ import annotations
