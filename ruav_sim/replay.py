@@ -33,7 +33,7 @@ from plant.flightgear.cli import add_flightgear_arguments, flightgear_config
 from plant.flightgear.sender import FlightGearConfig, FlightGearSender
 from plant.scenario import MovingObstacle, Scenario, ScenarioError, default_scenario, load_scenario
 from plant.simulation import TruthSample
-from plant.truth_log import load_truth_log
+from plant.truth_log import COLUMNS, load_truth_log
 from plant.world import World
 
 PROG = "ruav-replay"
@@ -81,6 +81,8 @@ def load_recording(out_dir: Path, scenario_path: Path | None = None) -> Recordin
         truth = load_truth_log(path)
     except (OSError, ValueError, KeyError) as exc:
         raise ReplayError(f"{path}: cannot read the truth log: {exc}") from None
+    except IndexError:
+        raise ReplayError(f"{path}: cannot read the truth log: fewer than its {len(COLUMNS)} columns") from None
     if not truth["time_s"].size:
         raise ReplayError(f"{path}: the truth log is empty")
     sysids = tuple(int(s) for s in np.unique(truth["sysid"]))
@@ -212,7 +214,10 @@ def _extent(rec: Recording, margin_m: float = 5.0) -> tuple[float, float, float,
 
 def render_video(rec: Recording, path: Path, speed: float = 1.0, fps: float = 10.0, *, progress: bool = True) -> int:
     """Write the top-down animation to `path` (.gif with Pillow, .mp4 with ffmpeg); the number of frames."""
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        raise ReplayError("a video needs matplotlib: pip install 'ruav-hil[sim]'") from None
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -287,12 +292,14 @@ def render_video(rec: Recording, path: Path, speed: float = 1.0, fps: float = 10
         if progress:
             print(f"\r  {PROG}: frame {n + 1}/{len(frame_times)}", end="", flush=True)
 
-    path.parent.mkdir(parents=True, exist_ok=True)
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         with writer.saving(fig, str(path), dpi=100):  # one draw per frame (FuncAnimation.save draws twice)
             for n in range(len(frame_times)):
                 draw(n)
                 writer.grab_frame()
+    except OSError as exc:
+        raise ReplayError(f"{path}: cannot write the video ({exc.strerror or exc})") from None
     finally:
         plt.close(fig)
         if progress:

@@ -4,6 +4,7 @@ and drawn as a top-down video with detection boxes; a folder without a truth log
 from __future__ import annotations
 
 import math
+import sys
 import threading
 
 import numpy as np
@@ -169,3 +170,25 @@ def test_replay_to_an_unresolvable_host_warns_and_ends_at_once(run_dir, capsys):
     assert replay.main([str(run_dir), "--flightgear", "no-such-host.invalid:5500", "--speed", "0.01"]) == 1
     err = capsys.readouterr().err
     assert [line for line in err.splitlines() if "cannot resolve" in line] == [err.strip()]
+
+
+def test_an_unreadable_truth_log_is_a_one_line_error(tmp_path, capsys):
+    (tmp_path / "truth.csv").write_text("time_s,sysid\n0.0,1\n")  # a CSV, but not a truth log's columns
+    assert replay.main([str(tmp_path), "--video", str(tmp_path / "v.gif")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot read the truth log" in err and "columns" in err
+    assert not (tmp_path / "v.gif").exists()
+
+
+def test_a_video_that_cannot_be_written_is_a_one_line_error(run_dir, tmp_path, capsys):
+    (tmp_path / "a_file").write_text("")
+    assert replay.main([str(run_dir), "--video", str(tmp_path / "a_file" / "v.gif")]) == 2
+    err = capsys.readouterr().err
+    assert [line for line in err.splitlines() if "cannot write the video" in line] == [err.strip()]
+
+
+def test_a_video_without_matplotlib_is_a_one_line_error(run_dir, tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # as where the sim extra is not installed
+    assert replay.main([str(run_dir), "--video", str(tmp_path / "v.gif")]) == 2
+    err = capsys.readouterr().err
+    assert err.strip().endswith("a video needs matplotlib: pip install 'ruav-hil[sim]'") and err.count("\n") == 1
