@@ -82,6 +82,8 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("OA_CHAIN_N", _A.chain_length, 1, 16, "", "obstacles of a group one side is held through",
               integer=True),  # fmt: skip
     ParamSpec("OA_MOVER_M", _A.mover_margin_m, 0.0, 5.0, "m", "extra waypoint margin around a mover"),
+    ParamSpec("OA_TURN_ACC", _A.turn_accel_m_s2, 0.5, 10.0, "m/s/s",
+              "acceleration a turn onto the desired velocity is predicted with"),  # fmt: skip
 )
 
 
@@ -130,6 +132,7 @@ def avoidance_params(r: ParamRegistry) -> AvoidanceParams:
         reciprocity=r.get("OA_RECIP"),
         chain_length=int(r.get("OA_CHAIN_N")),
         mover_margin_m=r.get("OA_MOVER_M"),
+        turn_accel_m_s2=r.get("OA_TURN_ACC"),
     )
 
 

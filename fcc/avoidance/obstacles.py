@@ -184,9 +184,11 @@ def fuse(
     """The merged picture without duplicates.
 
     A scan cluster whose center lies within a fence circle's radius + ``margin_m`` of its center is the fence
-    obstacle seen by the sensor: dropped (the fence gives position and size exactly). One within a traffic target's
-    radius + ``margin_m`` is that target: dropped (ADS-B gives the velocity), but the target keeps the larger of the
-    two radii (ADS-B carries no size; the scan does).
+    obstacle seen by the sensor: dropped (the fence gives position and size exactly). One that overlaps a traffic
+    target (centers closer than the two radii + ``margin_m``: two solid bodies cannot) is that target: dropped
+    (ADS-B gives the velocity), but the target keeps the larger of the two radii (ADS-B carries no size; the scan
+    does). The cluster's radius counts because its center is fitted to the side the sensor sees, and ADS-B's
+    position is a 2 Hz report extrapolated: the two centers of one mover part by more than ADS-B's radius.
     """
     empty = ObstacleSet.empty()
     known, sensed, traffic = known or empty, sensed or empty, traffic or empty
@@ -199,7 +201,7 @@ def fuse(
             keep &= ~np.any(d < known.radii_m[None, :] + margin_m, axis=1)
         if len(traffic):
             d = np.abs(sensed.z[:, None] - traffic.z[None, :])  # (S, T)
-            same = d < traffic.radii_m[None, :] + margin_m
+            same = d < traffic.radii_m[None, :] + sensed.radii_m[:, None] + margin_m
             if same.any():
                 keep &= ~np.any(same, axis=1)
                 r = np.where(same, sensed.radii_m[:, None], 0.0).max(axis=0)

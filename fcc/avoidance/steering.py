@@ -64,6 +64,7 @@ class AvoidanceParams:
     reciprocity: float = 1.0  # the share of the correction taken against ADS-B traffic (1: all of it)
     chain_length: int = 4  # obstacles of a group the side is held through (the way around each, in turn)
     mover_margin_m: float = 0.3  # added to the waypoint circle of a mover (extrapolated from a 2 Hz picture)
+    turn_accel_m_s2: float = 3.0  # how fast the vehicle changes its velocity: its path while turning is predicted
 
     @property
     def half_width_m(self) -> float:
@@ -124,6 +125,17 @@ def _own_velocity(velocity_ne_m_s: NE, desired: NE | None, p: AvoidanceParams) -
     return 0j
 
 
+def _box_velocity(velocity_ne_m_s: NE, desired: NE, p: AvoidanceParams) -> complex:
+    """The velocity the avoider lays its boxes along. The paper: the vehicle's own (``_own_velocity``). Beyond it:
+    the guidance's desired velocity whenever it asks for more than hover speed, because while the vehicle turns
+    (at a corner, or back to its leg after an avoidance) a box along the present velocity finds obstacles the
+    vehicle is turning away from, and flying around them carries it on away from its goal: a loop that feeds
+    itself (docs/avoidance.md, rule 8)."""
+    if not p.paper and math.hypot(desired[0], desired[1]) >= p.hover_speed_m_s:
+        return complex(desired[0], desired[1])
+    return _own_velocity(velocity_ne_m_s, desired, p)
+
+
 def _centers(obstacles: ObstacleSet, at_usec: int | None) -> np.ndarray:
     """The centers (complex) at ``at_usec``: the movers extrapolated from the set's time."""
     if obstacles.moving and at_usec is not None and at_usec != obstacles.time_usec:
@@ -131,19 +143,24 @@ def _centers(obstacles: ObstacleSet, at_usec: int | None) -> np.ndarray:
     return obstacles.z
 
 
-Derived = tuple[np.ndarray, np.ndarray]  # E_br and r + l_dmin per obstacle
+Derived = tuple[np.ndarray, np.ndarray, np.ndarray]  # E_br, r + l_dmin, and whether it moves, per obstacle
 
 
 def _arrays(obstacles: ObstacleSet, p: AvoidanceParams) -> Derived:
-    """E_br = r + half width, and r + l_dmin, per obstacle (``SteeringAvoider`` keeps them per picture)."""
-    return obstacles.radii_m + p.half_width_m, obstacles.radii_m + p.l_dmin_m
+    """E_br = r + half width, r + l_dmin and the movers, per obstacle (``SteeringAvoider`` keeps them per picture)."""
+    movers = np.abs(obstacles.vz) > p.moving_speed_m_s
+    return obstacles.radii_m + p.half_width_m, obstacles.radii_m + p.l_dmin_m, movers
 
 
 def _detect_core(
-    obstacles: ObstacleSet, p: AvoidanceParams, w: complex, d: np.ndarray, exclude: int, derived: Derived
+    obstacles: ObstacleSet, p: AvoidanceParams, w: complex, d: np.ndarray, exclude: int, derived: Derived,
+    reach_m: float = math.inf, w_movers: complex | None = None,
 ) -> int:
-    """The index of the closest threat (ODA steps 1-6) for own velocity w and relative positions d, or -1."""
-    e, r_lmin = derived
+    """The index of the closest threat (ODA steps 1-6) for own velocity w and relative positions d, or -1.
+
+    ``reach_m``: a static obstacle whose x_ip lies beyond it (the goal's distance) is no threat to this leg.
+    ``w_movers``: the own velocity of the movers' boxes when it is not w."""
+    e, r_lmin, movers = derived
     if not obstacles.moving:  # one box, along the vehicle's own velocity
         s = abs(w)
         if s == 0.0:
@@ -155,7 +172,8 @@ def _detect_core(
         mask &= np.abs(d) < r_lmin + p.look_ahead_s * s  # within l_d + r
         scale = None
     else:  # a box per obstacle, along the velocity relative to it (for a static one: the vehicle's own)
-        rvc = w.conjugate() - obstacles.vconj  # conj(v_rel)
+        own = w.conjugate() if w_movers is None else np.where(movers, w_movers.conjugate(), w.conjugate())
+        rvc = own - obstacles.vconj  # conj(v_rel)
         rs = np.abs(rvc)
         loc = d * rvc  # |v_rel| (C_x + i C_y)
         ly = loc.imag
@@ -168,14 +186,21 @@ def _detect_core(
     if exclude >= 0:
         mask[exclude] = False
     idx = mask.nonzero()[0]
-    if idx.size <= 1:
+    if idx.size <= 1 and reach_m == math.inf:
         return int(idx[0]) if idx.size else -1
+    if not idx.size:
+        return -1
     cx, cy, ek = loc.real[idx], ly[idx], e[idx]
     if scale is not None:
         si = scale[idx]
         cx, cy = cx / si, cy / si
     h = np.sqrt(ek * ek - cy * cy)
     x_ip = np.where(cx - h > 0.0, cx - h, cx + h)  # step 5: where the center line enters the expanded circle
+    if reach_m != math.inf:
+        near = (x_ip <= reach_m) | movers[idx]
+        if not near.any():
+            return -1
+        idx, x_ip = idx[near], x_ip[near]
     return int(idx[int(np.argmin(x_ip))])
 
 
@@ -405,6 +430,29 @@ def _way(zp: complex, det: Detection, p: AvoidanceParams, s: int) -> complex:
     return _to_ground(zp, det, t_rel) - zp
 
 
+def _momentum_threat(
+    obstacles: ObstacleSet, p: AvoidanceParams, v: complex, desired: complex, d: np.ndarray, derived: Derived
+) -> int:
+    """Beyond the paper: the static obstacle whose E_br the vehicle's own momentum carries it into while it turns
+    from velocity ``v`` onto ``desired`` (or -1). Their boxes lie along the desired velocity (``_box_velocity``),
+    so this covers the turn itself: the velocity taken to change linearly at turn_accel_m_s2, the path a parabola,
+    checked as two chords (to its middle and its end; the chords are within |dv|^2 / (32 a) of the arc). The
+    movers' boxes lie along the vehicle's own velocity already."""
+    e = np.where(derived[2], -1.0, derived[0])  # movers never block here
+    dv = desired - v
+    t_turn = abs(dv) / p.turn_accel_m_s2
+    if t_turn < 0.05:
+        return -1
+    half = 0.5 * t_turn
+    mid = v * half + dv * (0.25 * half)  # v t + dv t^2 / (2 T) at t = T / 2
+    end = (v + desired) * half
+    speed = max(abs(v), abs(desired), p.hover_speed_m_s)
+    j = _first_blocker(obstacles, p, d, mid, speed, -1, e)
+    if j >= 0:
+        return j
+    return _first_blocker(obstacles, p, d - mid, end - mid, speed, -1, e)
+
+
 def _choose_side(
     zp: complex, det: Detection, obstacles: ObstacleSet, p: AvoidanceParams, first: int, speed: float, d: np.ndarray,
     e: np.ndarray,
@@ -416,13 +464,17 @@ def _choose_side(
 
 
 def _chain(
-    zp: complex, w: complex, det: Detection, obstacles: ObstacleSet, p: AvoidanceParams, side: int, speed: float,
-    z: np.ndarray, e: np.ndarray,
+    zp: complex, ws: tuple[complex, complex], det: Detection, obstacles: ObstacleSet, p: AvoidanceParams, side: int,
+    speed: float, z: np.ndarray, derived: Derived,
 ) -> Detection | None:
     """Beyond the paper: the obstacle to steer around so that side ``side`` holds through a group. When the way
     around ``det`` on that side meets another obstacle's E_br, the way around that one on the same side is tried,
-    up to ``chain_length`` obstacles; the last one whose way is clear of all (None: none is)."""
-    d = z - zp
+    up to ``chain_length`` obstacles; the last one whose way is clear of all (None: none is). ``ws``: the own
+    velocity of the static obstacles' boxes and of the movers'. A static obstacle's group is the static obstacles
+    around it (a mover that crosses the way is avoided for itself when it comes into its box)."""
+    d, e, movers = z - zp, derived[0], derived[2]
+    if not det.moving and not p.paper:
+        e = np.where(movers, -1.0, e)
     cur, seen = det, {det.index}
     for _ in range(p.chain_length):
         j = _first_blocker(obstacles, p, d, _way(zp, cur, p, side), speed, cur.index, e)
@@ -431,7 +483,7 @@ def _chain(
         if j in seen:
             return None
         seen.add(j)
-        cur = _engage(obstacles, j, zp, w, z.item(j), p)
+        cur = _engage(obstacles, j, zp, ws[1] if movers[j] else ws[0], z.item(j), p)
     return None
 
 
@@ -571,13 +623,16 @@ class SteeringAvoider:
         self._held, self._hint, self._side, self.engaged_usec = None, -1, 0, None
         self._braking_since = None
 
-    def _first_side(self, det: Detection, now_usec: int) -> int:
-        """The side tried first for a new threat: its natural side; beyond the paper, a static obstacle nearly
-        ahead soon after another is passed on the side flown then (a field is crossed on one hand, not weaving)."""
+    def _first_side(self, det: Detection, now_usec: int) -> tuple[int, bool]:
+        """The side tried first for a new threat, and whether it is a commitment: its natural side; beyond the
+        paper, a static obstacle nearly ahead soon after another is passed on the side flown then (a field is
+        crossed on one hand, not weaving)."""
         p = self.params
         if p.paper or det.moving or self._last_side == 0 or abs(det.c_y_m) >= p.right_of_way_fraction * det.e_br_m:
-            return det.side
-        return self._last_side if now_usec - self._last_active_usec <= p.side_commit_s * 1e6 else det.side
+            return det.side, False
+        if now_usec - self._last_active_usec <= p.side_commit_s * 1e6:
+            return self._last_side, True
+        return det.side, False
 
     def _arrays_for(self, obstacles: ObstacleSet) -> Derived:
         """E_br and r + l_dmin of this picture, worked out once per picture and parameter set."""
@@ -605,12 +660,23 @@ class SteeringAvoider:
                 self.reset()
             return AvoidanceOutput(velocity_ne_m_s=desired_velocity_ne_m_s)  # inactive: the guidance's command
         derived = self._arrays_for(obstacles)
-        w = _own_velocity(velocity_ne_m_s, desired_velocity_ne_m_s, p)
         zp = complex(position_ne_m[0], position_ne_m[1])
+        # the boxes: the movers' along the vehicle's own velocity (the paper), the static obstacles' beyond the
+        # paper along the desired one, out to the goal (_box_velocity)
+        own = _own_velocity(velocity_ne_m_s, desired_velocity_ne_m_s, p)
+        w, reach = _box_velocity(velocity_ne_m_s, desired_velocity_ne_m_s, p), math.inf
+        if goal_ne_m is not None and not p.paper:
+            reach = abs(complex(goal_ne_m[0], goal_ne_m[1]) - zp)
+        ws, movers = (w, own), derived[2]
         z = _centers(obstacles, now_usec)
         d = z - zp
-        k = _detect_core(obstacles, p, w, d, -1, derived)
-        det = None if k < 0 else _engage(obstacles, k, zp, w, z.item(k), p)
+        k = _detect_core(obstacles, p, w, d, -1, derived, reach, None if w == own else own)
+        det = None if k < 0 else _engage(obstacles, k, zp, ws[1] if movers[k] else w, z.item(k), p)
+        if not p.paper:  # the turn onto the desired velocity, which the boxes along it do not see
+            j = _momentum_threat(obstacles, p, complex(*velocity_ne_m_s), complex(*desired_velocity_ne_m_s), d,
+                                 derived)  # fmt: skip
+            if j >= 0 and j != k:
+                k, det = j, _engage(obstacles, j, zp, own, z.item(j), p)
         held: Detection | None = None  # the obstacle held from earlier cycles, not yet passed
         if self._held is not None:
             h = obstacles.index_of(*self._held, self._hint)
@@ -619,15 +685,16 @@ class SteeringAvoider:
             elif h == k:
                 held = det  # still in the box: not passed
             else:
-                held = _engage(obstacles, h, zp, w, z.item(h), p)
-                if passed(position_ne_m, desired_velocity_ne_m_s, held, p):
+                held = _engage(obstacles, h, zp, ws[1] if movers[h] else w, z.item(h), p)
+                beyond_goal = not held.moving and held.x_ip_m > reach
+                if beyond_goal or passed(position_ne_m, desired_velocity_ne_m_s, held, p):
                     self.reset()
                     held = None
         if det is not None and (held is None or det.index != held.index):
-            cur, side = det, self._first_side(det, now_usec)  # a new threat in the box: avoid it
+            cur, (side, kept) = det, self._first_side(det, now_usec)  # a new threat in the box: avoid it
             self._held, self.engaged_usec = (det.source, det.id), now_usec
         elif held is not None:
-            cur, side = held, self._side
+            cur, side, kept = held, self._side, True
         else:
             return AvoidanceOutput(velocity_ne_m_s=desired_velocity_ne_m_s)  # inactive: the guidance's command
         self._hint = cur.index
@@ -636,13 +703,13 @@ class SteeringAvoider:
         speed = max(abs(desired), p.hover_speed_m_s)
         aim = cur  # the obstacle whose tangent is flown: cur, or beyond the paper the group's outermost on the side
         chained = None
-        if not p.paper and cur.moving:  # right of way: the side is kept through a group of movers
-            chained = _chain(zp, w, cur, obstacles, p, side, speed, z, derived[0])
+        if not p.paper and (cur.moving or kept):  # right of way, or a side held: kept through a group
+            chained = _chain(zp, ws, cur, obstacles, p, side, speed, z, derived)
         if chained is None:
             first, side = side, _choose_side(zp, cur, obstacles, p, side, speed, d, derived[0])
             if side == 0 and not p.paper:  # static, or a group of movers: around the whole group, either side
                 for s in (first, -first):
-                    chained = _chain(zp, w, cur, obstacles, p, s, speed, z, derived[0])
+                    chained = _chain(zp, ws, cur, obstacles, p, s, speed, z, derived)
                     if chained is not None:
                         side = s
                         break

@@ -528,3 +528,15 @@ def test_obstacle_set_validation_and_lookup() -> None:
     assert obs.index_of(TRAFFIC, 7) == 1 and obs.index_of(KNOWN, 7) == 0 and obs.index_of(SENSED, 7) == -1
     assert obs.get(1).center_ne_m == (3.0, 4.0) and not obs.moving
     assert obs.centers_ne_m.flags.writeable is False
+
+
+def test_fuse_takes_a_cluster_overlapping_a_traffic_target_for_that_target() -> None:
+    # a transponder-carrying mover of radius 1.2 m: the scan fits its center 2.3 m from where ADS-B (extrapolated)
+    # puts it, farther than ADS-B's assumed radius + margin (1.775 m), but the two circles overlap: one body
+    traffic = mover((10.0, 10.0), (0.0, 3.0), R_VEH, 0x100002)
+    sensed = ObstacleSet.build([(10.0, 12.3), (10.0, 15.5)], [1.2, 1.2], None, SENSED, 0, [1, 2])
+    pic = fuse(None, sensed, traffic, margin_m=1.0)
+    assert len(pic) == 2, "the overlapping cluster is the target; the one 5.5 m away is another body"
+    i_t = int(np.flatnonzero(pic.source == TRAFFIC)[0])
+    assert pic.radii_m[i_t] == pytest.approx(1.2)
+    assert pic.centers_ne_m[int(np.flatnonzero(pic.source == SENSED)[0])] == pytest.approx((10.0, 15.5))

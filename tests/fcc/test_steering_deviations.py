@@ -65,3 +65,51 @@ def test_eight_ruav_swap_all_home_with_the_margin_and_shorter_paths_than_the_pap
     assert steering.path_ratio_mean <= 1.2 and steering.path_ratio_worst <= 1.5, steering
     assert steering.path_ratio_mean < paper.path_ratio_mean - 0.1, (steering, paper)
     assert not math.isnan(steering.last_home_s)
+
+
+# --- the boxes along the desired velocity, out to the goal, and the turn predicted (rules 8-10) -----------------
+
+def _static(*circles: tuple[float, float, float]) -> ObstacleSet:
+    return ObstacleSet.build([c[:2] for c in circles], [c[2] for c in circles])
+
+
+def test_an_obstacle_ahead_of_a_turning_vehicle_but_off_its_desired_course_is_not_avoided() -> None:
+    # flying north at 5 m/s, the guidance now wants east (a corner): a circle 25 m north is in the paper's box
+    # (along the velocity), not on the way the vehicle is turning to, and too far for the turn to carry it there
+    field = _static((25.0, 0.0, 2.0))
+    paper = SteeringAvoider(PAPER).update((0.0, 0.0), (5.0, 0.0), (0.0, 5.0), field, 0)
+    steering = SteeringAvoider(STEERING).update((0.0, 0.0), (5.0, 0.0), (0.0, 5.0), field, 0)
+    assert paper.active and not steering.active
+    assert steering.velocity_ne_m_s == (0.0, 5.0)  # the guidance's command, unchanged
+
+
+def test_an_obstacle_beyond_the_goal_is_no_threat_to_the_leg() -> None:
+    field = _static((20.0, 0.0, 2.0))  # on the line, 20 m ahead; the waypoint 12 m ahead (x_ip at 15.6 m)
+    near_goal = SteeringAvoider(STEERING).update((0.0, 0.0), (5.0, 0.0), (5.0, 0.0), field, 0, goal_ne_m=(12.0, 0.0))
+    far_goal = SteeringAvoider(STEERING).update((0.0, 0.0), (5.0, 0.0), (5.0, 0.0), field, 0, goal_ne_m=(40.0, 0.0))
+    paper = SteeringAvoider(PAPER).update((0.0, 0.0), (5.0, 0.0), (5.0, 0.0), field, 0, goal_ne_m=(12.0, 0.0))
+    assert not near_goal.active
+    assert far_goal.active and paper.active
+
+
+def test_the_turn_onto_the_desired_velocity_is_checked_for_what_the_momentum_runs_into() -> None:
+    # 5 m/s north, the guidance reverses to south: at 3 m/s^2 the vehicle runs on about 4 m north first; a circle
+    # whose E_br reaches 3 m ahead is hit by that, not by the desired course (behind it), and must be avoided
+    field = _static((5.5, 0.0, 1.0))  # E_br 4.375: from 1.1 m ahead
+    out = SteeringAvoider(STEERING).update((0.0, 0.0), (5.0, 0.0), (-5.0, 0.0), field, 0)
+    assert out.active and out.obstacle_index == 0
+    slow = SteeringAvoider(STEERING).update((0.0, 0.0), (0.5, 0.0), (-5.0, 0.0), field, 0)
+    assert not slow.active  # slowly: the turn stays short of it
+
+
+def test_a_side_held_through_a_pair_of_static_obstacles_does_not_flip() -> None:
+    # passing left of the lower of two circles whose gap is narrower than the box: the desired course (back to
+    # the leg) then points at the upper one; its left way is blocked by the first, so the held side goes around
+    # both (the group), where the paper's side check flipped to the right of the upper one
+    pair = _static((30.0, -1.0, 1.5), (30.0, 4.0, 1.5))
+    a = SteeringAvoider(STEERING)
+    first = a.update((3.6, 0.0), (4.6, 0.0), (5.0, 0.0), pair, 1_540_000, goal_ne_m=(80.0, 0.0))
+    assert first.active and first.side == LEFT
+    later = a.update((8.1, -1.6), (4.25, -2.64), (4.89, 1.04), pair, 2_580_000, goal_ne_m=(80.0, 0.0))
+    assert later.active and later.side == LEFT
+    assert later.velocity_ne_m_s[1] < 0.0  # still heading out to the left
