@@ -26,13 +26,11 @@ from collections import deque
 from dataclasses import dataclass, replace
 from enum import Enum
 
-from pymavlink.dialects.v20 import common as mavlink
-
 from fcc.avoidance import AvoiderProtocol, ObstacleSet
 from fcc.control.setpoint import ControlSetpoint
 from fcc.guidance import GuidanceParams, leg_guidance
 from fcc.mission import MissionItem, MissionSequencer
-from fcc.mission.items import NAV_COMMANDS, RELATIVE_ALT_FRAMES
+from fcc.mission.items import MissionCommand
 from fcc.nav_state import NavState
 from fcc.severity import Severity
 from hil_bridge.geo import GeoPoint, LocalFrame
@@ -222,7 +220,7 @@ class Commander:
         if self.nav.on_ground:  # a mission from the ground starts with a climb
             first = self.sequencer.current_nav_item()
             alt = self.params.takeoff_alt_m
-            if first is not None and first.command == mavlink.MAV_CMD_NAV_TAKEOFF:
+            if first is not None and first.kind is MissionCommand.TAKEOFF:
                 alt = self._item_height_m(first)
             self._start_takeoff(alt, then_mission=True)
             return CommandResult.ACCEPTED
@@ -335,7 +333,7 @@ class Commander:
         if abs(nav.position_ned_m[2] - d_goal) < self.params.acceptance_alt_m * 0.5:
             if self._takeoff_then_mission:
                 first = self.sequencer.current_nav_item()
-                if first is not None and first.command == mavlink.MAV_CMD_NAV_TAKEOFF:
+                if first is not None and first.kind is MissionCommand.TAKEOFF:
                     self._item_reached()
                 self._enter(FlightMode.MISSION, "Mission started")
             else:
@@ -359,29 +357,29 @@ class Commander:
         if item is None:
             self._enter(FlightMode.HOLD, "Mission complete")
             return self._hold(nav)
-        cmd = item.command
-        if cmd == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+        cmd = item.kind
+        if cmd is MissionCommand.RETURN_TO_LAUNCH:
             self._item_reached()
             self._enter(FlightMode.RTL, "Mission: return to launch")
             return self._rtl(nav)
-        if cmd == mavlink.MAV_CMD_NAV_TAKEOFF:  # already airborne: climb to its height where we are
+        if cmd is MissionCommand.TAKEOFF:  # already airborne: climb to its height where we are
             self._item_reached()
             return self._hold(nav)
         n, e = self._item_ne(item, nav)
         d_goal = self._item_down(item, nav)
-        if cmd == mavlink.MAV_CMD_NAV_LOITER_UNLIM:
+        if cmd is MissionCommand.LOITER_UNLIM:
             return self._fly_to(nav, (n, e), d_goal, stop=True)
         if self._leg_start is None:
             self._leg_start = (nav.position_ned_m[0], nav.position_ned_m[1])
         last = item.seq == self._last_nav_seq()
-        stop = last or cmd != mavlink.MAV_CMD_NAV_WAYPOINT or item.param1 > 0
+        stop = last or cmd is not MissionCommand.WAYPOINT or item.param1 > 0
         end_speed = 0.0 if stop else self._corner_speed(item, (n, e), nav)
         sp = self._fly_to(nav, (n, e), d_goal, stop=True, end_speed_m_s=end_speed)
         dist = math.hypot(n - nav.position_ned_m[0], e - nav.position_ned_m[1])
-        radius = item.param2 if cmd == mavlink.MAV_CMD_NAV_WAYPOINT and item.param2 > 0 else \
+        radius = item.param2 if cmd is MissionCommand.WAYPOINT and item.param2 > 0 else \
             self.params.acceptance_radius_m
         arrived = dist <= radius and abs(nav.position_ned_m[2] - d_goal) <= self.params.acceptance_alt_m
-        if cmd == mavlink.MAV_CMD_NAV_LAND:
+        if cmd is MissionCommand.LAND:
             if arrived or dist <= radius:
                 self._item_reached()
                 self._land_point = (n, e)
@@ -389,7 +387,7 @@ class Commander:
             return sp
         if not arrived:
             return sp
-        hold_s = item.param1 if cmd in (mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_LOITER_TIME) else 0.0
+        hold_s = item.param1 if cmd in (MissionCommand.WAYPOINT, MissionCommand.LOITER_TIME) else 0.0
         if hold_s > 0.0:
             if self._loiter_until_usec is None:
                 self._loiter_until_usec = nav.time_usec + int(hold_s * 1e6)
@@ -450,7 +448,7 @@ class Commander:
     # --- helpers ----------------------------------------------------------------------------------------------
     def _corner_speed(self, item: MissionItem, corner: NE, nav: NavState) -> float:
         """How fast to pass a waypoint the mission turns at: cruise when straight on, 1 m/s at 90 deg or more."""
-        following = [it for it in self.mission[item.seq + 1:] if it.command in NAV_COMMANDS and it.has_position]
+        following = [it for it in self.mission[item.seq + 1:] if it.is_nav and it.has_position]
         start = self._leg_start or (nav.position_ned_m[0], nav.position_ned_m[1])
         if not following:
             return 0.0
@@ -495,7 +493,7 @@ class Commander:
 
     def _last_nav_seq(self) -> int:
         """The last item that moves the vehicle: it is flown to a stop, the others are flown through."""
-        return max((it.seq for it in self.mission if it.command in NAV_COMMANDS), default=-1)
+        return max((it.seq for it in self.mission if it.is_nav), default=-1)
 
     def _item_ne(self, item: MissionItem, nav: NavState) -> NE:
         if not item.has_position or self.frame is None:
@@ -505,13 +503,13 @@ class Commander:
 
     def _item_height_m(self, item: MissionItem) -> float:
         """The item's altitude as height above home."""
-        if item.frame in RELATIVE_ALT_FRAMES or self.frame is None:
+        if item.z_above_home or self.frame is None:
             return item.z
         home_d = self.home_ned_m[2] if self.home_ned_m is not None else 0.0
         return item.z - (self.frame.home.alt_msl_m - home_d)
 
     def _item_down(self, item: MissionItem, nav: NavState) -> float:
-        if item.command == mavlink.MAV_CMD_NAV_LAND:
+        if item.kind is MissionCommand.LAND:
             return nav.position_ned_m[2]  # fly there at the present height, then descend
         home_d = self.home_ned_m[2] if self.home_ned_m is not None else 0.0
         return home_d - self._item_height_m(item)

@@ -9,7 +9,19 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from fcc.commander import Commander, CommandResult, Severity
 from fcc.gcs_link.server import MAV_RESULT_OF, MAV_SEVERITY_OF
-from fcc.mission.items import FenceCircle, FencePolygon, MissionItem, fence_exclusions
+from fcc.mission.items import (
+    DO_COMMANDS,
+    MAV_CMD_OF,
+    MISSION,
+    NAV_COMMANDS,
+    SUPPORTED,
+    FenceCircle,
+    FencePolygon,
+    MissionCommand,
+    MissionItem,
+    fence_exclusions,
+    validate_item,
+)
 from hil_bridge.contract import ObstacleScan, ScanFrame, TrafficReport
 
 INT = mavlink.MAV_FRAME_GLOBAL_INT
@@ -69,3 +81,30 @@ def test_commander_answers_in_domain_terms_and_the_endpoint_maps_every_one() -> 
     assert set(MAV_RESULT_OF) == set(CommandResult) and set(MAV_SEVERITY_OF) == set(Severity)
     assert MAV_RESULT_OF[CommandResult.DENIED] == mavlink.MAV_RESULT_DENIED
     assert MAV_SEVERITY_OF[Severity.CRITICAL] == mavlink.MAV_SEVERITY_CRITICAL
+
+
+def test_every_mission_command_accepted_decodes_to_a_domain_command_and_back() -> None:
+    assert set(SUPPORTED[MISSION]) == set(MAV_CMD_OF.values())  # what the protocol accepts is what is flown
+    assert set(MAV_CMD_OF) == set(MissionCommand)
+    for cmd in SUPPORTED[MISSION]:
+        kind = MissionItem(0, INT, cmd).kind
+        assert isinstance(kind, MissionCommand) and MAV_CMD_OF[kind] == cmd
+        assert kind.is_nav is (cmd in NAV_COMMANDS) is (cmd not in DO_COMMANDS)
+    assert MissionItem(0, INT, mavlink.MAV_CMD_NAV_WAYPOINT).kind is MissionCommand.WAYPOINT
+    assert MissionItem(0, INT, mavlink.MAV_CMD_DO_JUMP).kind is MissionCommand.DO_JUMP
+    assert not MissionCommand.DO_CHANGE_SPEED.is_nav and MissionCommand.LOITER_UNLIM.is_nav
+
+
+def test_commands_the_fcc_does_not_fly_decode_to_none_and_are_refused() -> None:
+    for cmd in (mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, mavlink.MAV_CMD_NAV_RALLY_POINT,
+                mavlink.MAV_CMD_NAV_SPLINE_WAYPOINT, mavlink.MAV_CMD_DO_SET_SERVO):  # fmt: skip
+        item = MissionItem(0, INT, cmd, x=470000000, y=80000000, z=10.0)
+        assert item.kind is None and not item.is_nav
+        assert validate_item(item, 1) == mavlink.MAV_MISSION_UNSUPPORTED
+
+
+def test_the_altitude_frame_decodes_to_above_home_or_above_sea_level() -> None:
+    assert MissionItem(0, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mavlink.MAV_CMD_NAV_WAYPOINT).z_above_home
+    assert MissionItem(0, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink.MAV_CMD_NAV_WAYPOINT).z_above_home
+    assert not MissionItem(0, INT, mavlink.MAV_CMD_NAV_WAYPOINT).z_above_home
+    assert not MissionItem(0, mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_CMD_NAV_WAYPOINT).z_above_home

@@ -36,6 +36,22 @@ IO_MODULES = frozenset({
     "sqlite3", "pymavlink.mavutil",
 })  # fmt: skip
 
+# MAVLink stays at the edges. The FCC modules that read or write wire values, and why each is one: the GCS endpoint
+# (MAVLink messages to and from the GCS), the node (the process: the HIL link, its HEARTBEAT), the stored mission
+# items (decode MISSION_ITEM_INT's command and frame), the mission package's front (re-exports the items' protocol
+# API, validate_item/validate_plan, which answer in MAV_MISSION_RESULT codes) and `python -m fcc` (runs the node).
+# Every other fcc module is inner: it imports no pymavlink, and of an edge module only its domain names.
+FCC_EDGES = ("fcc/gcs_link", "fcc/node.py", "fcc/mission/items.py", "fcc/mission/__init__.py", "fcc/__main__.py")
+INNER_MAY_TAKE = {
+    "hil_bridge.mavlink_policy": frozenset({"FlightMode"}),  # the modes' table, shared with the gcs library
+    "fcc.mission.items": frozenset({"MissionItem", "MissionCommand", "FenceCircle", "FencePolygon", "FenceExclusion",
+                                    "fence_exclusions"}),  # fmt: skip
+    "fcc.mission": frozenset({"MissionItem", "MissionSequencer"}),
+    "fcc.gcs_link": frozenset(),
+    "fcc.node": frozenset(),
+}
+WIRE_MODULES = ("pymavlink",)
+
 
 def modules(where: str) -> list[Path]:
     base = ROOT / where
@@ -55,20 +71,28 @@ def imports(path: Path) -> Iterator[tuple[int, str]]:
 def imports_in(source: str, module: str, is_package: bool = False) -> Iterator[tuple[int, str]]:
     """(line, dotted name) of everything a module imports; ``from a import b`` gives ``a`` and ``a.b``; relative
     imports resolved against ``module``."""
+    for line, base, name in import_statements(source, module, is_package):
+        yield line, base
+        if name is not None:
+            yield line, f"{base}.{name}"
+
+
+def import_statements(source: str, module: str, is_package: bool = False) -> Iterator[tuple[int, str, str | None]]:
+    """(line, module, name) for each name of ``from module import name``, (line, module, None) for ``import
+    module``; relative imports resolved against ``module``."""
     tree = ast.parse(source, module)
     package = module.split(".") if is_package else module.split(".")[:-1]
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             for alias in node.names:
-                yield node.lineno, alias.name
+                yield node.lineno, alias.name, None
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
                 head = package[: len(package) - node.level + 1]
                 base = ".".join([*head, base] if base else head)
-            yield node.lineno, base
             for alias in node.names:
-                yield node.lineno, f"{base}.{alias.name}"
+                yield node.lineno, base, alias.name
 
 
 def covered(name: str, allowed: tuple[str, ...] | frozenset[str]) -> bool:
@@ -105,6 +129,62 @@ def violations_of_purity() -> list[str]:
                 if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "open":
                     found.append(f"{path.relative_to(ROOT)}:{node.lineno}: a pure module calls open()")
     return found
+
+
+def inner_fcc_modules() -> list[Path]:
+    edges = {p for where in FCC_EDGES for p in modules(where)}
+    return [p for p in modules("fcc") if p not in edges]
+
+
+def taken_from_edges(source: str, module: str, is_package: bool = False) -> Iterator[tuple[int, str, str | None]]:
+    """(line, edge module, name taken) for every import from an edge module of INNER_MAY_TAKE; name None when the
+    whole module is imported (``import fcc.mission.items``, ``from fcc.mission import items``), wire tables and all."""
+    for line, base, name in import_statements(source, module, is_package):
+        if name is not None and f"{base}.{name}" in INNER_MAY_TAKE:
+            yield line, f"{base}.{name}", None
+        elif base in INNER_MAY_TAKE:
+            yield line, base, name
+
+
+def wire_leaks_in(source: str, module: str, is_package: bool = False) -> list[str]:
+    found = []
+    for line, name in imports_in(source, module, is_package):
+        if covered(name, WIRE_MODULES):
+            found.append(f"{line}: an inner FCC module imports {name} (MAVLink stays at the edges)")
+    for line, edge, taken in taken_from_edges(source, module, is_package):
+        if taken is None or taken not in INNER_MAY_TAKE[edge]:
+            found.append(f"{line}: an inner FCC module takes {taken or 'all'} from the edge {edge}")
+    return found
+
+
+def violations_of_the_edges() -> list[str]:
+    found = []
+    for path in inner_fcc_modules():
+        leaks = wire_leaks_in(path.read_text(), module_name(path), path.name == "__init__.py")
+        found += [f"{path.relative_to(ROOT)}:{leak}" for leak in leaks]
+    return found
+
+
+def test_inner_fcc_modules_import_no_mavlink() -> None:
+    """The flight logic works on domain types: only the edges (FCC_EDGES) import pymavlink, and the inner modules
+    take only domain names from them (MissionCommand, not the MAV_CMD tables)."""
+    assert violations_of_the_edges() == []
+
+
+def test_the_edge_rule_covers_the_inner_modules_and_finds_planted_leaks() -> None:
+    inner = {str(p.relative_to(ROOT)) for p in inner_fcc_modules()}
+    must = {"fcc/commander.py", "fcc/core.py", "fcc/mission/sequencer.py", "fcc/nav_state.py"}
+    assert must <= inner and not any(p.startswith(("fcc/gcs_link/", "fcc/mission/items")) for p in inner)
+    for package in ("fcc/control", "fcc/estimation", "fcc/guidance", "fcc/avoidance"):
+        assert {str(p.relative_to(ROOT)) for p in modules(package)} <= inner
+    assert wire_leaks_in("from pymavlink.dialects.v20 import common as mavlink\n", "fcc.commander")
+    assert wire_leaks_in("def f():\n    import pymavlink\n", "fcc.guidance.planted")
+    assert wire_leaks_in("from fcc.mission.items import NAV_COMMANDS\n", "fcc.commander")
+    assert wire_leaks_in("from hil_bridge.mavlink_policy import RELATIVE_ALT_FRAMES\n", "fcc.core")
+    assert wire_leaks_in("import fcc.mission.items\n", "fcc.commander")
+    assert wire_leaks_in("from .items import MISSION\n", "fcc.mission.sequencer")
+    fine = "from fcc.mission.items import MissionCommand, MissionItem\nfrom hil_bridge.mavlink_policy import FlightMode"
+    assert wire_leaks_in(fine, "fcc.commander") == []
 
 
 def test_every_package_imports_only_what_the_layering_allows() -> None:

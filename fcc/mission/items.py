@@ -2,7 +2,10 @@
 
 An item keeps exactly what the GCS sent (integer degE7 latitude and longitude in global frames), so a download
 gives back the upload unchanged. ``validate_item`` returns the MAV_MISSION_RESULT the mission protocol answers
-with: the spec's codes, e.g. MAV_MISSION_INVALID_PARAM5_X for a latitude out of range.
+with: the spec's codes, e.g. MAV_MISSION_INVALID_PARAM5_X for a latitude out of range. This module is the edge of
+the stored plan: ``MissionItem.kind`` decodes the wire command into a ``MissionCommand`` and
+``MissionItem.z_above_home`` the altitude frame, so the flight logic (commander, sequencer) never sees a MAV_CMD or
+MAV_FRAME number.
 """
 
 from __future__ import annotations
@@ -10,11 +13,11 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
+from enum import Enum
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from hil_bridge.mavlink_policy import GLOBAL_FRAMES, TERRAIN_FRAMES
-from hil_bridge.mavlink_policy import RELATIVE_ALT_FRAMES as RELATIVE_ALT_FRAMES  # re-exported for the commander
+from hil_bridge.mavlink_policy import GLOBAL_FRAMES, RELATIVE_ALT_FRAMES, TERRAIN_FRAMES
 
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
 FENCE = mavlink.MAV_MISSION_TYPE_FENCE
@@ -24,15 +27,40 @@ RALLY = mavlink.MAV_MISSION_TYPE_RALLY
 # so a terrain-relative item is refused with MAV_MISSION_UNSUPPORTED_FRAME).
 FLOWN_FRAMES = GLOBAL_FRAMES - TERRAIN_FRAMES
 
-NAV_COMMANDS = frozenset({
-    mavlink.MAV_CMD_NAV_WAYPOINT,
-    mavlink.MAV_CMD_NAV_TAKEOFF,
-    mavlink.MAV_CMD_NAV_LAND,
-    mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH,
-    mavlink.MAV_CMD_NAV_LOITER_TIME,
-    mavlink.MAV_CMD_NAV_LOITER_UNLIM,
-})
-DO_COMMANDS = frozenset({mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_CMD_DO_JUMP})
+
+class MissionCommand(Enum):
+    """A mission item the FCC flies (a navigation command) or executes as it passes (a DO_ command): the domain
+    form of MISSION_ITEM_INT.command, decoded by ``MissionItem.kind``."""
+
+    WAYPOINT = "waypoint"
+    TAKEOFF = "takeoff"
+    LAND = "land"
+    RETURN_TO_LAUNCH = "return to launch"
+    LOITER_TIME = "loiter time"
+    LOITER_UNLIM = "loiter unlimited"
+    DO_CHANGE_SPEED = "change speed"
+    DO_JUMP = "jump"
+
+    @property
+    def is_nav(self) -> bool:
+        """A navigation item (flown until reached), not a DO_ item (executed when the sequencer passes it)."""
+        return self not in (MissionCommand.DO_CHANGE_SPEED, MissionCommand.DO_JUMP)
+
+
+# The one table between the two: MissionItem.kind decodes with it, and the mission protocol accepts exactly these.
+MISSION_COMMAND_OF: dict[int, MissionCommand] = {
+    mavlink.MAV_CMD_NAV_WAYPOINT: MissionCommand.WAYPOINT,
+    mavlink.MAV_CMD_NAV_TAKEOFF: MissionCommand.TAKEOFF,
+    mavlink.MAV_CMD_NAV_LAND: MissionCommand.LAND,
+    mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: MissionCommand.RETURN_TO_LAUNCH,
+    mavlink.MAV_CMD_NAV_LOITER_TIME: MissionCommand.LOITER_TIME,
+    mavlink.MAV_CMD_NAV_LOITER_UNLIM: MissionCommand.LOITER_UNLIM,
+    mavlink.MAV_CMD_DO_CHANGE_SPEED: MissionCommand.DO_CHANGE_SPEED,
+    mavlink.MAV_CMD_DO_JUMP: MissionCommand.DO_JUMP,
+}
+MAV_CMD_OF: dict[MissionCommand, int] = {kind: cmd for cmd, kind in MISSION_COMMAND_OF.items()}
+NAV_COMMANDS = frozenset(cmd for cmd, kind in MISSION_COMMAND_OF.items() if kind.is_nav)
+DO_COMMANDS = frozenset(cmd for cmd, kind in MISSION_COMMAND_OF.items() if not kind.is_nav)
 FENCE_COMMANDS = frozenset({
     mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT,
     mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
@@ -84,6 +112,21 @@ class MissionItem:
     @property
     def has_position(self) -> bool:
         return self.command not in POSITIONLESS and not (self.x == 0 and self.y == 0)
+
+    @property
+    def kind(self) -> MissionCommand | None:
+        """The command as the flight logic sees it; None for one the FCC does not fly (fence and rally items)."""
+        return MISSION_COMMAND_OF.get(self.command)
+
+    @property
+    def is_nav(self) -> bool:
+        """A navigation item the FCC flies (not a DO_ item, nor a fence or rally item)."""
+        return self.command in NAV_COMMANDS  # the table's navigation commands: the same as kind.is_nav, cheaper
+
+    @property
+    def z_above_home(self) -> bool:
+        """z is a height above home (the RELATIVE_ALT frames), else an altitude above mean sea level."""
+        return self.frame in RELATIVE_ALT_FRAMES
 
 
 def validate_item(item: MissionItem, count: int) -> int:

@@ -9,9 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from pymavlink.dialects.v20 import common as mavlink
-
-from fcc.mission.items import NAV_COMMANDS, MissionItem
+from fcc.mission.items import MissionCommand, MissionItem
 
 MAX_DO_ITEMS_PER_STEP = 1000  # a plan of DO_JUMPs only must not spin forever
 
@@ -42,7 +40,7 @@ class MissionSequencer:
             if self.finished:
                 return None
             item = self.items[self.current_seq]
-            if item.command in NAV_COMMANDS:
+            if item.is_nav:
                 return item
             self._execute_do(item)
         self.current_seq = len(self.items)  # a loop of DO items only: stop instead of spinning
@@ -54,13 +52,13 @@ class MissionSequencer:
             self.current_seq += 1
 
     def _execute_do(self, item: MissionItem) -> None:
-        if item.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+        if item.kind is MissionCommand.DO_CHANGE_SPEED:
             if item.param2 > 0:
                 self.speed_override_m_s = item.param2
             elif item.param2 == -1:
                 self.speed_override_m_s = None  # back to the default speed
             self.current_seq += 1
-        elif item.command == mavlink.MAV_CMD_DO_JUMP:
+        elif item.kind is MissionCommand.DO_JUMP:
             repeat = int(item.param2)
             done = self._jumps_done.get(item.seq, 0)
             if repeat < 0 or done < repeat:
