@@ -186,9 +186,11 @@ def fuse(
     A scan cluster whose center lies within a fence circle's radius + ``margin_m`` of its center is the fence
     obstacle seen by the sensor: dropped (the fence gives position and size exactly). One that overlaps a traffic
     target (centers closer than the two radii + ``margin_m``: two solid bodies cannot) is that target: dropped
-    (ADS-B gives the velocity), but the target keeps the larger of the two radii (ADS-B carries no size; the scan
-    does). The cluster's radius counts because its center is fitted to the side the sensor sees, and ADS-B's
-    position is a 2 Hz report extrapolated: the two centers of one mover part by more than ADS-B's radius.
+    (ADS-B gives the velocity). The cluster's radius counts because its center is fitted to the side the sensor
+    sees, and ADS-B's position is a 2 Hz report extrapolated: the two centers of one mover part by more than
+    ADS-B's radius. A cluster centered on the target (within its radius + ``margin_m``) also gives the target its
+    size, the larger of the two radii (ADS-B carries no size); one only overlapping it does not, because a scan
+    cluster that runs the target together with what lies behind it is much larger than the target.
     """
     empty = ObstacleSet.empty()
     known, sensed, traffic = known or empty, sensed or empty, traffic or empty
@@ -204,7 +206,8 @@ def fuse(
             same = d < traffic.radii_m[None, :] + sensed.radii_m[:, None] + margin_m
             if same.any():
                 keep &= ~np.any(same, axis=1)
-                r = np.where(same, sensed.radii_m[:, None], 0.0).max(axis=0)
+                centered = d < traffic.radii_m[None, :] + margin_m  # only a cluster on it tells its size
+                r = np.where(same & centered, sensed.radii_m[:, None], 0.0).max(axis=0)
                 if np.any(r > traffic.radii_m):
                     traffic = ObstacleSet(traffic.centers_ne_m, _ro(np.maximum(traffic.radii_m, r), np.float64),
                                           traffic.velocities_ne_m_s, traffic.source, traffic.last_seen_usec,

@@ -538,5 +538,5 @@ def test_fuse_takes_a_cluster_overlapping_a_traffic_target_for_that_target() -> 
     pic = fuse(None, sensed, traffic, margin_m=1.0)
     assert len(pic) == 2, "the overlapping cluster is the target; the one 5.5 m away is another body"
     i_t = int(np.flatnonzero(pic.source == TRAFFIC)[0])
-    assert pic.radii_m[i_t] == pytest.approx(1.2)
+    assert pic.radii_m[i_t] == pytest.approx(R_VEH), "a cluster off its center does not give it its size"
     assert pic.centers_ne_m[int(np.flatnonzero(pic.source == SENSED)[0])] == pytest.approx((10.0, 15.5))
