@@ -148,23 +148,22 @@ class Simulation:
     def apply(self, sysid: int, command: ActuatorCommand) -> None:
         """Take an FCC's actuator command for its vehicle; bad values are fixed and counted, never integrated."""
         v = self.vehicles[self.index_of[sysid]]
-        raw = RotorControls(command.lateral_cyclic, command.longitudinal_cyclic, command.tail_pitch, command.collective)
-        if not command.armed:
-            raw = DISARMED  # PX4 sends zeros while disarmed; a disarmed rotor gives no lift whatever it says
-        # A NaN channel holds its last good value rather than jumping to mid travel.
-        prev = v.controls
-        raw = RotorControls(
-            prev.lateral_cyclic if math.isnan(raw.lateral_cyclic) else raw.lateral_cyclic,
-            prev.longitudinal_cyclic if math.isnan(raw.longitudinal_cyclic) else raw.longitudinal_cyclic,
-            prev.tail_pitch if math.isnan(raw.tail_pitch) else raw.tail_pitch,
-            prev.collective if math.isnan(raw.collective) else raw.collective,
-        )
-        nan_count = sum(
-            math.isnan(x)
-            for x in (command.lateral_cyclic, command.longitudinal_cyclic, command.tail_pitch, command.collective)
-        )
+        if command.armed:
+            # A NaN channel (x != x) holds its last good value rather than jumping to mid travel.
+            lat, lon = command.lateral_cyclic, command.longitudinal_cyclic
+            ped, col = command.tail_pitch, command.collective
+            prev = v.controls
+            raw = RotorControls(
+                prev.lateral_cyclic if lat != lat else lat,
+                prev.longitudinal_cyclic if lon != lon else lon,
+                prev.tail_pitch if ped != ped else ped,
+                prev.collective if col != col else col,
+            )
+            nan_count = (lat != lat) + (lon != lon) + (ped != ped) + (col != col)
+        else:  # PX4 sends zeros while disarmed; a disarmed rotor gives no lift whatever it says
+            raw, nan_count = DISARMED, 0
         v.controls, fixed = sanitize_controls(raw)
-        v.fixed_inputs += fixed + (nan_count if command.armed else 0)
+        v.fixed_inputs += fixed + nan_count
         v.armed = command.armed
 
     def advance(self) -> None:
@@ -184,7 +183,7 @@ class Simulation:
                     v.state.position_ned_m[1] - before.position_ned_m[1],
                 )
         self.step_count += 1
-        self.clearance.update(self.time_s, np.array([v.state.position_ned_m for v in self.vehicles]))
+        self.clearance.update(self.time_s, [v.state.position_ned_m for v in self.vehicles])
 
     def truth(self) -> list[TruthSample]:
         t = self.time_usec

@@ -3,8 +3,9 @@
 Conventions (docs/plant-world.md): horizontal positions are (north, east) metres from home; altitudes are metres
 above home (up positive, = -z NED); bearings and yaw are radians clockwise from north. Obstacles are vertical
 cylinders between `min_alt_m` and `max_alt_m` (the ground and no top by default); a vehicle is a vertical cylinder
-of its main-rotor radius and `vehicle_height_m`, centred on its position. Everything on the per-step path works on
-all obstacles (and vehicles) at once with numpy, never with a Python loop per obstacle.
+of its main-rotor radius and `vehicle_height_m`, centred on its position. The sensors' queries (range scan, traffic)
+work on all obstacles (and vehicles) at once with numpy; the clearance monitor, run every step, on plain floats
+(at bench sizes a numpy call's overhead is more than the loop: docs/scale.md).
 """
 
 from __future__ import annotations
@@ -57,45 +58,38 @@ class ObstacleSet:
 
 
 class _Movers:
-    """Precomputed polylines of all moving obstacles, padded to one array so positions are computed at once."""
+    """Precomputed polylines of all moving obstacles; positions in plain floats (called every step by the
+    clearance monitor: a handful of movers costs less in a loop than in numpy's per-call overhead)."""
 
     def __init__(self, movers: list[MovingObstacle]) -> None:
-        m = len(movers)
-        paths = [np.array(o.path_ne_m + ((o.path_ne_m[0],) if o.loop else ()), dtype=float) for o in movers]
-        kmax = max((len(p) for p in paths), default=2)
-        self.verts = np.zeros((m, kmax, 2))
-        self.cum = np.full((m, kmax), np.inf)
-        self.dirs = np.zeros((m, max(kmax - 1, 1), 2))
-        self.nseg = np.zeros(m, dtype=np.intp)
-        self.length = np.zeros(m)
-        for i, p in enumerate(paths):
-            k = len(p)
+        # (vertices, cumulative length at each vertex, unit direction of each segment) per mover
+        self._paths: list[tuple[list[list[float]], list[float], list[list[float]]]] = []
+        for o in movers:
+            p = np.array(o.path_ne_m + ((o.path_ne_m[0],) if o.loop else ()), dtype=float)
             seg = np.diff(p, axis=0)
             seg_len = np.hypot(seg[:, 0], seg[:, 1])
-            self.verts[i, :k] = p
-            self.verts[i, k:] = p[-1]
-            self.cum[i, :k] = np.concatenate(([0.0], np.cumsum(seg_len)))
             with np.errstate(invalid="ignore", divide="ignore"):
-                self.dirs[i, : k - 1] = np.where(seg_len[:, None] > 0.0, seg / seg_len[:, None], 0.0)
-            self.nseg[i] = k - 1
-            self.length[i] = self.cum[i, k - 1]
-        self.speed = np.array([o.speed_m_s for o in movers], dtype=float)
-        self.loop = np.array([o.loop for o in movers], dtype=bool)
-        self.rows = np.arange(m)
+                dirs = np.where(seg_len[:, None] > 0.0, seg / seg_len[:, None], 0.0)
+            cum = np.concatenate(([0.0], np.cumsum(seg_len)))
+            self._paths.append((p.tolist(), cum.tolist(), dirs.tolist()))
+        self._speed = [float(o.speed_m_s) for o in movers]
+        self._loop = [bool(o.loop) for o in movers]
 
-    def at(self, t_s: float) -> tuple[FloatArray, FloatArray]:
-        """(positions (M,2), velocities (M,2)) at t_s."""
-        travelled = self.speed * t_s
-        period = np.where(self.loop, self.length, 2.0 * self.length)
-        u = np.mod(travelled, period)
-        forward = self.loop | (u <= self.length)
-        s = np.where(forward, u, 2.0 * self.length - u)
-        seg = np.minimum(np.sum(self.cum[:, 1:] <= s[:, None], axis=1), self.nseg - 1)
-        d = self.dirs[self.rows, seg]
-        offset = (s - self.cum[self.rows, seg])[:, None]
-        pos = self.verts[self.rows, seg] + offset * d
-        vel = np.where(forward, 1.0, -1.0)[:, None] * self.speed[:, None] * d
-        return pos, vel
+    def at(self, t_s: float) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+        """(positions, velocities) north/east of every mover at t_s: along its path and back (or round a loop)."""
+        positions, velocities = [], []
+        for (verts, cum, dirs), speed, loop in zip(self._paths, self._speed, self._loop, strict=True):
+            length = cum[-1]
+            u = (speed * t_s) % (length if loop else 2.0 * length)
+            forward = loop or u <= length
+            s = u if forward else 2.0 * length - u
+            seg = min(sum(1 for c in cum[1:] if c <= s), len(dirs) - 1)  # the segment s lies on
+            dn, de = dirs[seg]
+            offset = s - cum[seg]
+            positions.append((verts[seg][0] + offset * dn, verts[seg][1] + offset * de))
+            v = (1.0 if forward else -1.0) * speed
+            velocities.append((v * dn, v * de))
+        return positions, velocities
 
 
 class World:
@@ -132,6 +126,8 @@ class World:
         self._static_zero_vel = _frozen(np.zeros((len(obs), 2)))
         self._static_set = self._make_set(_frozen(self._static_centers), self._static_zero_vel)
         self._cache: tuple[float, ObstacleSet] | None = None
+        # (t_s, every centre at t_s) for obstacle_centers_at; NaN: no time yet (the movers' entries are filled per t_s)
+        self._centers_cache: tuple[float, list[tuple[float, float]]] = (math.nan, [(n, e) for n, e in centers.tolist()])
 
     @property
     def n_obstacles(self) -> int:
@@ -167,6 +163,18 @@ class World:
         out = self._make_set(centers, velocities)
         self._cache = (t_s, out)
         return out
+
+    def obstacle_centers_at(self, t_s: float) -> list[tuple[float, float]]:
+        """Every obstacle's centre (north, east) at t_s as plain floats (the clearance monitor's, every step);
+        the same values as ``obstacles_at(t_s).centers_ne_m``."""
+        cached_t, centers = self._centers_cache
+        if cached_t == t_s or not self._moving_idx.size:
+            return centers
+        centers = list(centers)
+        for k, pos in zip(self._moving_idx.tolist(), self._movers.at(t_s)[0], strict=True):
+            centers[k] = pos
+        self._centers_cache = (t_s, centers)
+        return centers
 
     def height_overlap(self, altitudes_m: ArrayLike) -> BoolArray:
         """(V, N): does the height band of a vehicle at each altitude (above home) overlap each obstacle's?"""
@@ -369,16 +377,16 @@ class ClearanceMonitor:
         self.vehicle_radius_m = r = float(vehicle_radius_m)
         v, n = len(world.sysids), world.n_obstacles
         self._n = n
-        self._min = np.full(v, np.inf)
-        self._min_t = np.full(v, np.nan)
-        self._collisions = np.zeros(v, dtype=np.int64)
+        self._min = [math.inf] * v
+        self._min_t = [math.nan] * v
+        self._collisions = [0] * v
         self._run_collisions = 0
-        self._contact = np.zeros((v, n + v), dtype=bool)
-        # targets = the obstacles, then the vehicles: what to subtract from the centre distance, and who is oneself
-        self._radii_sum = np.concatenate((world.obstacles_at(0.0).radii_m + r, np.full(v, 2.0 * r)))
-        self._not_self = ~np.eye(v, dtype=bool)
+        self._contact: set[tuple[int, int]] = set()  # (vehicle, target) pairs in contact at the last step
+        # Plain floats: a handful of vehicles and obstacles costs less in a Python loop than in ~25 numpy calls
+        # (about 100 us a step whatever the size); see docs/scale.md.
         obs = world.obstacles_at(0.0)
-        self._lo, self._hi = obs.min_alt_m, obs.max_alt_m
+        self._obstacle_sums = [float(x) + r for x in obs.radii_m]  # centre distance minus this = clearance
+        self._bands = list(zip(obs.min_alt_m.tolist(), obs.max_alt_m.tolist(), strict=True))
         half = 0.5 * world.vehicle_height_m
         # is there a band an airborne vehicle (at 0.5 m or more) might not overlap?
         self._banded = bool(np.any(obs.min_alt_m >= -ON_GROUND_Z_NED_M + half) or np.any(np.isfinite(obs.max_alt_m)))
@@ -386,58 +394,63 @@ class ClearanceMonitor:
         self._min_sep_t = math.nan
 
     def update(self, t_s: float, positions_ned_m: ArrayLike) -> None:
-        pos = np.asarray(positions_ned_m, dtype=float)
+        """Take every vehicle's NED position at t_s ((V, 3), scenario order)."""
+        pos = positions_ned_m.tolist() if isinstance(positions_ned_m, np.ndarray) else positions_ned_m
         v, n = len(self.world.sysids), self._n
-        if pos.shape != (v, 3):
-            raise ValueError(f"positions_ned_m must be ({v}, 3), got {pos.shape}")
-        alt = -pos[:, 2]
-        airborne = alt >= -ON_GROUND_Z_NED_M
-        if not airborne.any():
-            self._contact[:] = False
+        if len(pos) != v or any(len(p) != 3 for p in pos):  # type: ignore[arg-type]
+            raise ValueError(f"positions_ned_m must be ({v}, 3), got {np.shape(positions_ned_m)}")
+        alt = [-float(p[2]) for p in pos]  # type: ignore[index]
+        airborne = [a >= -ON_GROUND_Z_NED_M for a in alt]
+        if not any(airborne):
+            self._contact.clear()
             return
-        # distances from every vehicle to every target (the obstacles, then the vehicles), as complex numbers
-        targets = np.concatenate((self.world.obstacles_at(t_s).centers_ne_m, pos[:, :2])) if n else pos[:, :2].copy()
-        z = targets.view(np.complex128)[:, 0]
-        clear = np.abs(z[n:, None] - z) - self._radii_sum  # (V, N + V)
-        # who counts: airborne vehicles at overlapping heights, not oneself
-        h = self.world.vehicle_height_m
-        valid = np.empty((v, n + v), dtype=bool)
-        if n:
-            if self._banded:
-                a = alt[:, None]
-                valid[:, :n] = (a + 0.5 * h > self._lo) & (a - 0.5 * h < self._hi)
-            else:
-                valid[:, :n] = True  # from the ground up, no top: every airborne vehicle overlaps
-        valid[:, n:] = (np.abs(alt[:, None] - alt) < h) & self._not_self
-        valid[:, n:] &= airborne
-        valid &= airborne[:, None]
-        clear[~valid] = np.inf
-
-        step_min = clear.min(axis=1)
-        better = step_min < self._min
-        if better.any():
-            self._min[better] = step_min[better]
-            self._min_t[better] = t_s
-        contact = clear < 0.0
-        new = contact & ~self._contact
-        if new.any():
-            self._collisions += new.sum(axis=1)
-            self._run_collisions += int(new[:, :n].sum()) + int(new[:, n:].sum()) // 2  # a pair appears twice
+        centers = self.world.obstacle_centers_at(t_s)
+        h, two_r = self.world.vehicle_height_m, 2.0 * self.vehicle_radius_m
+        half = 0.5 * h
+        hypot = math.hypot
+        contact: set[tuple[int, int]] = set()
+        sep = math.inf
+        for i in range(v):
+            if not airborne[i]:
+                continue
+            pn, pe, a = float(pos[i][0]), float(pos[i][1]), alt[i]  # type: ignore[index]
+            step_min = math.inf
+            for k in range(n):
+                if self._banded:
+                    lo, hi = self._bands[k]
+                    if not (a + half > lo and a - half < hi):
+                        continue
+                c = hypot(pn - centers[k][0], pe - centers[k][1]) - self._obstacle_sums[k]
+                step_min = min(step_min, c)
+                if c < 0.0:
+                    contact.add((i, k))
+            for j in range(v):
+                if j == i or not airborne[j] or not abs(a - alt[j]) < h:
+                    continue
+                c = hypot(pn - float(pos[j][0]), pe - float(pos[j][1])) - two_r  # type: ignore[index]
+                step_min = min(step_min, c)
+                sep = min(sep, c)
+                if c < 0.0:
+                    contact.add((i, n + j))
+            if step_min < self._min[i]:
+                self._min[i] = step_min
+                self._min_t[i] = t_s
+        for i, target in contact - self._contact:  # contacts that began at this step
+            self._collisions[i] += 1
+            self._run_collisions += 1 if target < n or i < target - n else 0  # a pair of vehicles counts once
         self._contact = contact
-        if v > 1:
-            sep = float(clear[:, n:].min()) + 2.0 * self.vehicle_radius_m
-            if sep < self._min_sep:
-                self._min_sep = sep
-                self._min_sep_t = t_s
+        if sep + two_r < self._min_sep:
+            self._min_sep = sep + two_r
+            self._min_sep_t = t_s
 
     def summary(self) -> ClearanceSummary:
         return ClearanceSummary(
             vehicles=tuple(
                 VehicleClearance(
                     sysid=s,
-                    collisions=int(self._collisions[i]),
-                    min_clearance_m=float(self._min[i]),
-                    min_clearance_t_s=float(self._min_t[i]),
+                    collisions=self._collisions[i],
+                    min_clearance_m=self._min[i],
+                    min_clearance_t_s=self._min_t[i],
                 )
                 for i, s in enumerate(self.world.sysids)
             ),

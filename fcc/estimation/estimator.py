@@ -152,8 +152,8 @@ class Estimator:
             self.attitude.initialize(sample.accel_frd_m_s2, sample.mag_frd_gauss)
             self._clean_since_usec = sample.time_usec
             dt = 0.0
+        gps_ok = self.gps_ok(sample.time_usec)  # once a sample: only a fix (on_gps) changes it
         if dt > 0.0:
-            gps_ok = self.gps_ok(sample.time_usec)
             gps_accel = self._gps_accel_ned_m_s2 if gps_ok else (0.0, 0.0, 0.0)
             an, ae, _ = self.nav.accel_ned_m_s2
             # GPS lost after it was had (in flight, typically): roll and pitch from the gyro, the accelerometer's
@@ -164,7 +164,7 @@ class Estimator:
                 gps_accel, math.hypot(an, ae), weight,
             )  # fmt: skip
             self.nav.predict(sample.time_usec, quat_rotate(self.attitude.q, sample.accel_frd_m_s2), dt)
-            self._check_tilt(sample)
+            self._check_tilt(sample, gps_ok)
         if sample.fields_updated & FIELD_ABS_PRESSURE:
             self._fuse_baro(sample.pressure_alt_m, sample.time_usec, min(dt, MAX_DT_S))
         self.divergence.tick(sample.time_usec)
@@ -175,7 +175,7 @@ class Estimator:
             attitude_q=self.attitude.q,
             body_rates_frd_rad_s=self.attitude.last_rates_rad_s,
             on_ground=self._landed(sample.time_usec),
-            position_valid=self.nav.horizontal_initialized and self.gps_ok(sample.time_usec),
+            position_valid=self.nav.horizontal_initialized and gps_ok,
         )
         self.state = state
         return state
@@ -267,9 +267,9 @@ class Estimator:
             return False
         return True
 
-    def _check_tilt(self, sample: SensorSample) -> None:
+    def _check_tilt(self, sample: SensorSample, gps_ok: bool) -> None:
         """The measured specific force against the one GPS acceleration predicts through the attitude."""
-        if not (self.gps_ok(sample.time_usec) and self.nav.horizontal_initialized and self._last_gps_velocity):
+        if not (gps_ok and self.nav.horizontal_initialized and self._last_gps_velocity):
             return
         g = self.config.gates
         an, ae, ad = self._gps_accel_ned_m_s2

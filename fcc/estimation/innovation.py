@@ -131,7 +131,7 @@ class DivergenceMonitor:
         g = self.gates
         last_fail = self._last_fail_usec
         last_reset = self._resets_usec[-1] if self._resets_usec else None
-        clean_since = max(x for x in (last_fail, last_reset, 0) if x is not None)
+        clean_since = max(0, last_fail or 0, last_reset or 0)  # no generator: this runs every sample
         clean_s = (now_usec - clean_since) * 1e-6
         if self._awaiting_recovery and clean_s >= g.recovered_after_s:
             self._awaiting_recovery = False
