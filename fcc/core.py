@@ -155,11 +155,10 @@ class FlightComputer:
         self._picture_stale = False
         now = self.time_usec
         sources = int(self.params.get("OA_SOURCES"))
-        empty = ObstacleSet.empty()
-        self.commander.picture = fuse(
-            self.known if sources & KNOWN else empty,
-            self.tracker.obstacles(now) if sources & SENSED else empty,
-            self.traffic.obstacles(now) if sources & TRAFFIC else empty,
+        self.commander.picture = fuse(  # None: a source left out (fuse takes it as empty; no set built for it)
+            self.known if sources & KNOWN else None,
+            self.tracker.obstacles(now) if sources & SENSED else None,
+            self.traffic.obstacles(now) if sources & TRAFFIC else None,
         )
 
     def on_sensor(self, sample: SensorSample) -> ActuatorCommand:

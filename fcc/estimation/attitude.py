@@ -38,17 +38,23 @@ def quat_rotate(q: Quat, v: Vec3) -> Vec3:
     """Body vector v expressed in NED."""
     w, x, y, z = q
     vx, vy, vz = v
+    # Float literals: int-float arithmetic is not specialised by the interpreter (this runs several times a sample)
     return (
-        (1 - 2 * (y * y + z * z)) * vx + 2 * (x * y - w * z) * vy + 2 * (x * z + w * y) * vz,
-        2 * (x * y + w * z) * vx + (1 - 2 * (x * x + z * z)) * vy + 2 * (y * z - w * x) * vz,
-        2 * (x * z - w * y) * vx + 2 * (y * z + w * x) * vy + (1 - 2 * (x * x + y * y)) * vz,
+        (1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y - w * z) * vy + 2.0 * (x * z + w * y) * vz,
+        2.0 * (x * y + w * z) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy + 2.0 * (y * z - w * x) * vz,
+        2.0 * (x * z - w * y) * vx + 2.0 * (y * z + w * x) * vy + (1.0 - 2.0 * (x * x + y * y)) * vz,
     )
 
 
 def quat_rotate_inverse(q: Quat, v: Vec3) -> Vec3:
-    """NED vector v expressed in body axes."""
+    """NED vector v expressed in body axes: ``quat_rotate`` by the conjugate (the transposed matrix), written out."""
     w, x, y, z = q
-    return quat_rotate((w, -x, -y, -z), v)
+    vx, vy, vz = v
+    return (
+        (1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y + w * z) * vy + 2.0 * (x * z - w * y) * vz,
+        2.0 * (x * y - w * z) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy + 2.0 * (y * z + w * x) * vz,
+        2.0 * (x * z + w * y) * vx + 2.0 * (y * z - w * x) * vy + (1.0 - 2.0 * (x * x + y * y)) * vz,
+    )
 
 
 def quat_multiply(a: Quat, b: Quat) -> Quat:
