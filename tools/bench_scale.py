@@ -10,6 +10,12 @@ HIL_SENSOR/HIL_ACTUATOR_CONTROLS echo between two processes, as tools/bench_link
     python tools/bench_scale.py                       # everything (about half an hour on two cores)
     python tools/bench_scale.py --n 1,2 --no-realtime # a quick look
     python tools/bench_scale.py --write-scenario scenarios/sixteen_swap.toml --n 16 --no-lockstep --no-realtime
+    python tools/bench_scale.py --inprocess --n 8 --duration-s 60   # the in-process lane's CPU per vehicle-step
+    python tools/bench_scale.py --inprocess --scenario scenarios/paper_case3.toml --duration-s 60
+
+With --inprocess the same circle swaps (or --scenario's file) are flown in this process instead (the sweep's lane,
+``ruav_sim.inprocess.fly``: plant ``Simulation`` and one ``FlightComputer`` per vehicle, no ptys), and the table
+gives the process CPU time of the flight over its vehicle-steps: the pure compute of a vehicle-step, both sides.
 """
 
 from __future__ import annotations
@@ -22,8 +28,11 @@ import re
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
+from plant.scenario import load_scenario
+from ruav_sim.inprocess import fly as fly_inprocess
 from ruav_sim.runner import SimOptions, run
 
 RATE_HZ = 250.0
@@ -80,6 +89,22 @@ def fly(n: int, lockstep: bool, duration_s: float, workdir: Path) -> dict:
     return summary
 
 
+def inprocess_table(scenarios: list[Path], duration_s: float) -> None:
+    """Each scenario flown in this process: CPU microseconds per vehicle-step (process time over the steps)."""
+    print(f"in process, avoidance on (machine: {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f})")
+    print(f"{'scenario':>24} {'N':>3} {'sim s':>6} {'CPU s':>7} {'us/veh-step':>11} {'complete':>8} {'collisions':>10}")
+    for path in scenarios:
+        scenario = load_scenario(path)
+        n = len(scenario.vehicles)
+        t0 = time.process_time()
+        s = fly_inprocess(scenario, duration_s=duration_s).summary
+        cpu = time.process_time() - t0
+        steps = s["sim_time_s"] * RATE_HZ * n
+        done = sum(v["mission_complete"] for v in s["vehicles"])
+        print(f"{path.stem:>24} {n:>3} {s['sim_time_s']:>6.0f} {cpu:>7.2f} {1e6 * cpu / max(steps, 1.0):>11.0f} "
+              f"{done:>5}/{n:<2} {s['collisions']:>10}", flush=True)  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", default="1,2,4,8,16", help="numbers of RUAVs for the lockstep table (default 1,2,4,8,16)")
@@ -89,6 +114,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration-s", type=float, default=400.0, help="lockstep runs: simulated seconds at most")
     p.add_argument("--realtime-flight-s", type=float, default=60.0, help="--realtime runs: seconds of flight")
     p.add_argument("--write-scenario", type=Path, help="write the circle swap of the first --n here and go on")
+    p.add_argument("--inprocess", action="store_true", help="fly in this process instead (CPU per vehicle-step)")
+    p.add_argument("--scenario", type=Path, action="append", help="with --inprocess: fly this file (repeatable) "
+                   "instead of the circle swaps of --n")  # fmt: skip
     args = p.parse_args(argv)
     ns = [int(x) for x in args.n.split(",") if x]
     if args.write_scenario is not None:
@@ -96,6 +124,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.write_scenario}")
     with tempfile.TemporaryDirectory(prefix="bench-scale-") as tmp:
         work = Path(tmp)
+        if args.inprocess:
+            if args.scenario:
+                inprocess_table(args.scenario, args.duration_s)
+                return 0
+            paths = []
+            for n in ns:
+                paths.append(work / f"swap{n}.toml")
+                paths[-1].write_text(circle_swap_toml(n))
+            inprocess_table(paths, args.duration_s)
+            return 0
         if not args.no_lockstep:
             print("lockstep, circle swap, avoidance on (machine: "
                   f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f})")  # fmt: skip
