@@ -274,3 +274,51 @@ def test_obstacle_band_above_the_vehicle_and_contact_ends_on_landing() -> None:
     seen = scan(w, [[0.0, 0.0, -10.0]]).distances_m[0]  # the floating cylinder is above the sensor's plane
     assert seen == math.inf  # and the other one is 48 m away, beyond 40 m
     assert scan(w, [[0.0, 0.0, -25.0]]).distances_m[0] == pytest.approx(8.0)
+
+
+# --- the per-step paths in plain floats (docs/scale.md) agree with the arrays -------------------------------------
+
+
+def test_obstacle_centers_at_are_the_obstacle_sets_centres_bit_for_bit() -> None:
+    w = world(static(35.0, 0.0, 2.5), moving("[[0.0, -40.0], [0.0, 40.0], [30.0, 40.0]]", 4.0, 1.0),
+              moving("[[5.0, 5.0], [25.0, 5.0], [25.0, 5.0], [25.0, 35.0]]", 2.5, 1.5, "loop = true"))  # fmt: skip
+    for t in [0.0, 0.004, 17.3, 20.0, 41.2, 999.996, *np.random.default_rng(2).uniform(0.0, 3000.0, 200).tolist()]:
+        centers = w.obstacle_centers_at(t)
+        assert np.array_equal(np.array(centers), w.obstacles_at(t).centers_ne_m), t
+    assert w.obstacle_centers_at(41.2) is w.obstacle_centers_at(41.2)  # cached by time
+
+
+def _clearances_reference(w: World, t: float, pos: np.ndarray) -> np.ndarray:
+    """The monitor's definition with arrays: (V, N + V) clearances, inf where a pair does not count."""
+    obs, v, h = w.obstacles_at(t), len(pos), w.vehicle_height_m
+    alt = -pos[:, 2]
+    air = alt >= 0.5
+    d_obs = np.hypot(*(pos[:, None, :2] - obs.centers_ne_m[None]).transpose(2, 0, 1)) - obs.radii_m - R_VEH
+    over = (alt[:, None] + 0.5 * h > obs.min_alt_m) & (alt[:, None] - 0.5 * h < obs.max_alt_m)
+    d_veh = np.hypot(*(pos[:, None, :2] - pos[None, :, :2]).transpose(2, 0, 1)) - 2 * R_VEH
+    pair = (np.abs(alt[:, None] - alt) < h) & ~np.eye(v, dtype=bool) & air[None, :]
+    clear = np.concatenate((np.where(over, d_obs, np.inf), np.where(pair, d_veh, np.inf)), axis=1)
+    clear[~air] = np.inf
+    return clear
+
+
+def test_clearance_monitor_matches_an_array_reference_on_random_flights() -> None:
+    w = world(static(10.0, 0.0, 3.0), static(-8.0, 6.0, 2.0, "min_alt_m = 8.0\nmax_alt_m = 12.0"),
+              moving("[[0.0, -15.0], [0.0, 15.0]]", 3.0, 1.0), vehicles=3)  # fmt: skip
+    cm = ClearanceMonitor(w, R_VEH)
+    rng = np.random.default_rng(7)
+    best = np.full(3, np.inf)
+    contact = np.zeros((3, 6), dtype=bool)
+    events = np.zeros(3, dtype=int)
+    for k in range(400):  # three vehicles wandering through the obstacles, some on the ground, some in bands
+        t = 0.05 * k
+        pos = np.column_stack((rng.uniform(-15, 15, (3, 2)), -rng.choice([0.0, 5.0, 9.5, 10.0, 11.0], 3)))
+        cm.update(t, pos)
+        clear = _clearances_reference(w, t, pos)
+        best = np.minimum(best, clear.min(axis=1))
+        now = clear < 0.0
+        events += (now & ~contact).sum(axis=1)
+        contact = now
+    s = cm.summary()
+    assert [v.collisions for v in s.vehicles] == events.tolist() and events.sum() > 0
+    assert [v.min_clearance_m for v in s.vehicles] == pytest.approx(best.tolist(), abs=1e-12)
