@@ -5,12 +5,14 @@ above home (up positive, = -z NED); bearings and yaw are radians clockwise from 
 cylinders between `min_alt_m` and `max_alt_m` (the ground and no top by default); a vehicle is a vertical cylinder
 of its main-rotor radius and `vehicle_height_m`, centred on its position. The sensors' queries (range scan, traffic)
 work on all obstacles (and vehicles) at once with numpy; the clearance monitor, run every step, on plain floats
-(at bench sizes a numpy call's overhead is more than the loop: docs/scale.md).
+for a few vehicle-target pairs (a numpy call's overhead is then more than the loop: docs/scale.md), on arrays
+beyond.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +27,7 @@ RANGE_MIN_M = 0.2  # the scan's declared min_distance (ObstacleScan's default)
 ON_GROUND_Z_NED_M = -0.5  # a vehicle with z_ned above this (lower than 0.5 m above home) is on the ground
 VEHICLE_ICAO_BASE = 0x100000  # ICAO address of a RUAV = base + sysid
 OBSTACLE_ICAO_BASE = 0x200000  # of a transponder-equipped mover = base + its number in the [[obstacle]] list (from 1)
+FLOAT_PAIRS_MAX = 40  # vehicle-target pairs up to which the clearance monitor loops on floats (docs/scale.md)
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -377,15 +380,22 @@ class ClearanceMonitor:
         self.vehicle_radius_m = r = float(vehicle_radius_m)
         v, n = len(world.sysids), world.n_obstacles
         self._n = n
-        self._min = [math.inf] * v
-        self._min_t = [math.nan] * v
-        self._collisions = [0] * v
+        self._min = np.full(v, np.inf)
+        self._min_t = np.full(v, np.nan)
+        self._collisions = np.zeros(v, dtype=np.int64)
         self._run_collisions = 0
-        self._contact: set[tuple[int, int]] = set()  # (vehicle, target) pairs in contact at the last step
-        # Plain floats: a handful of vehicles and obstacles costs less in a Python loop than in ~25 numpy calls
-        # (about 100 us a step whatever the size); see docs/scale.md.
+        self._contact = np.zeros((v, n + v), dtype=bool)  # the array path's pairs in contact at the last step
+        self._contact_pairs: set[tuple[int, int]] = set()  # the float path's: (vehicle, target index)
+        # A few pairs cost less in a Python loop than in the array path's ~25 numpy calls (about 100 us a step
+        # whatever the size); many pairs, less in arrays (docs/scale.md). Both give the same clearances (the float
+        # path's hypot may differ in the last bit) and the same events.
+        self._floats = v * (n + v) <= FLOAT_PAIRS_MAX
+        # targets = the obstacles, then the vehicles: what to subtract from the centre distance, and who is oneself
+        self._radii_sum = np.concatenate((world.obstacles_at(0.0).radii_m + r, np.full(v, 2.0 * r)))
+        self._not_self = ~np.eye(v, dtype=bool)
         obs = world.obstacles_at(0.0)
-        self._obstacle_sums = [float(x) + r for x in obs.radii_m]  # centre distance minus this = clearance
+        self._lo, self._hi = obs.min_alt_m, obs.max_alt_m
+        self._obstacle_sums = (obs.radii_m + r).tolist()  # the float path's: centre distance minus this
         self._bands = list(zip(obs.min_alt_m.tolist(), obs.max_alt_m.tolist(), strict=True))
         half = 0.5 * world.vehicle_height_m
         # is there a band an airborne vehicle (at 0.5 m or more) might not overlap?
@@ -395,14 +405,27 @@ class ClearanceMonitor:
 
     def update(self, t_s: float, positions_ned_m: ArrayLike) -> None:
         """Take every vehicle's NED position at t_s ((V, 3), scenario order)."""
-        pos = positions_ned_m.tolist() if isinstance(positions_ned_m, np.ndarray) else positions_ned_m
-        v, n = len(self.world.sysids), self._n
-        if len(pos) != v or any(len(p) != 3 for p in pos):  # type: ignore[arg-type]
-            raise ValueError(f"positions_ned_m must be ({v}, 3), got {np.shape(positions_ned_m)}")
-        alt = [-float(p[2]) for p in pos]  # type: ignore[index]
+        v = len(self.world.sysids)
+        if self._floats and not isinstance(positions_ned_m, np.ndarray):
+            pos = positions_ned_m
+            if len(pos) != v or any(len(p) != 3 for p in pos):  # type: ignore[arg-type]
+                raise ValueError(f"positions_ned_m must be ({v}, 3), got {np.shape(positions_ned_m)}")
+            self._update_floats(t_s, pos)  # type: ignore[arg-type]
+            return
+        pos_array = np.asarray(positions_ned_m, dtype=float)
+        if pos_array.shape != (v, 3):
+            raise ValueError(f"positions_ned_m must be ({v}, 3), got {pos_array.shape}")
+        if self._floats:
+            self._update_floats(t_s, pos_array.tolist())
+        else:
+            self._update_arrays(t_s, pos_array)
+
+    def _update_floats(self, t_s: float, pos: Sequence[Sequence[float]]) -> None:
+        v, n = len(pos), self._n
+        alt = [-float(p[2]) for p in pos]
         airborne = [a >= -ON_GROUND_Z_NED_M for a in alt]
         if not any(airborne):
-            self._contact.clear()
+            self._contact_pairs.clear()
             return
         centers = self.world.obstacle_centers_at(t_s)
         h, two_r = self.world.vehicle_height_m, 2.0 * self.vehicle_radius_m
@@ -413,7 +436,7 @@ class ClearanceMonitor:
         for i in range(v):
             if not airborne[i]:
                 continue
-            pn, pe, a = float(pos[i][0]), float(pos[i][1]), alt[i]  # type: ignore[index]
+            pn, pe, a = float(pos[i][0]), float(pos[i][1]), alt[i]
             step_min = math.inf
             for k in range(n):
                 if self._banded:
@@ -427,7 +450,7 @@ class ClearanceMonitor:
             for j in range(v):
                 if j == i or not airborne[j] or not abs(a - alt[j]) < h:
                     continue
-                c = hypot(pn - float(pos[j][0]), pe - float(pos[j][1])) - two_r  # type: ignore[index]
+                c = hypot(pn - float(pos[j][0]), pe - float(pos[j][1])) - two_r
                 step_min = min(step_min, c)
                 sep = min(sep, c)
                 if c < 0.0:
@@ -435,22 +458,64 @@ class ClearanceMonitor:
             if step_min < self._min[i]:
                 self._min[i] = step_min
                 self._min_t[i] = t_s
-        for i, target in contact - self._contact:  # contacts that began at this step
+        for i, target in contact - self._contact_pairs:  # contacts that began at this step
             self._collisions[i] += 1
             self._run_collisions += 1 if target < n or i < target - n else 0  # a pair of vehicles counts once
-        self._contact = contact
+        self._contact_pairs = contact
         if sep + two_r < self._min_sep:
             self._min_sep = sep + two_r
             self._min_sep_t = t_s
+
+    def _update_arrays(self, t_s: float, pos: FloatArray) -> None:
+        v, n = len(pos), self._n
+        alt = -pos[:, 2]
+        airborne = alt >= -ON_GROUND_Z_NED_M
+        if not airborne.any():
+            self._contact[:] = False
+            return
+        # distances from every vehicle to every target (the obstacles, then the vehicles), as complex numbers
+        targets = np.concatenate((self.world.obstacles_at(t_s).centers_ne_m, pos[:, :2])) if n else pos[:, :2].copy()
+        z = targets.view(np.complex128)[:, 0]
+        clear = np.abs(z[n:, None] - z) - self._radii_sum  # (V, N + V)
+        # who counts: airborne vehicles at overlapping heights, not oneself
+        h = self.world.vehicle_height_m
+        valid = np.empty((v, n + v), dtype=bool)
+        if n:
+            if self._banded:
+                a = alt[:, None]
+                valid[:, :n] = (a + 0.5 * h > self._lo) & (a - 0.5 * h < self._hi)
+            else:
+                valid[:, :n] = True  # from the ground up, no top: every airborne vehicle overlaps
+        valid[:, n:] = (np.abs(alt[:, None] - alt) < h) & self._not_self
+        valid[:, n:] &= airborne
+        valid &= airborne[:, None]
+        clear[~valid] = np.inf
+
+        step_min = clear.min(axis=1)
+        better = step_min < self._min
+        if better.any():
+            self._min[better] = step_min[better]
+            self._min_t[better] = t_s
+        contact = clear < 0.0
+        new = contact & ~self._contact
+        if new.any():
+            self._collisions += new.sum(axis=1)
+            self._run_collisions += int(new[:, :n].sum()) + int(new[:, n:].sum()) // 2  # a pair appears twice
+        self._contact = contact
+        if v > 1:
+            sep = float(clear[:, n:].min()) + 2.0 * self.vehicle_radius_m
+            if sep < self._min_sep:
+                self._min_sep = sep
+                self._min_sep_t = t_s
 
     def summary(self) -> ClearanceSummary:
         return ClearanceSummary(
             vehicles=tuple(
                 VehicleClearance(
                     sysid=s,
-                    collisions=self._collisions[i],
-                    min_clearance_m=self._min[i],
-                    min_clearance_t_s=self._min_t[i],
+                    collisions=int(self._collisions[i]),
+                    min_clearance_m=float(self._min[i]),
+                    min_clearance_t_s=float(self._min_t[i]),
                 )
                 for i, s in enumerate(self.world.sysids)
             ),

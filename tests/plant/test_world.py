@@ -302,23 +302,29 @@ def _clearances_reference(w: World, t: float, pos: np.ndarray) -> np.ndarray:
     return clear
 
 
-def test_clearance_monitor_matches_an_array_reference_on_random_flights() -> None:
+@pytest.mark.parametrize("pairs_max", [0, 10_000], ids=["arrays", "floats"])
+def test_clearance_monitor_matches_an_array_reference_on_random_flights(monkeypatch, pairs_max: int) -> None:
+    monkeypatch.setattr("plant.world.FLOAT_PAIRS_MAX", pairs_max)  # each of the monitor's two paths
     w = world(static(10.0, 0.0, 3.0), static(-8.0, 6.0, 2.0, "min_alt_m = 8.0\nmax_alt_m = 12.0"),
               moving("[[0.0, -15.0], [0.0, 15.0]]", 3.0, 1.0), vehicles=3)  # fmt: skip
     cm = ClearanceMonitor(w, R_VEH)
+    assert cm._floats == (pairs_max > 0)
     rng = np.random.default_rng(7)
     best = np.full(3, np.inf)
     contact = np.zeros((3, 6), dtype=bool)
     events = np.zeros(3, dtype=int)
+    sep = math.inf
     for k in range(400):  # three vehicles wandering through the obstacles, some on the ground, some in bands
         t = 0.05 * k
         pos = np.column_stack((rng.uniform(-15, 15, (3, 2)), -rng.choice([0.0, 5.0, 9.5, 10.0, 11.0], 3)))
-        cm.update(t, pos)
+        cm.update(t, pos if k % 2 else pos.tolist())  # arrays or lists of rows, as callers give them
         clear = _clearances_reference(w, t, pos)
         best = np.minimum(best, clear.min(axis=1))
+        sep = min(sep, clear[:, 3:].min())
         now = clear < 0.0
         events += (now & ~contact).sum(axis=1)
         contact = now
     s = cm.summary()
     assert [v.collisions for v in s.vehicles] == events.tolist() and events.sum() > 0
     assert [v.min_clearance_m for v in s.vehicles] == pytest.approx(best.tolist(), abs=1e-12)
+    assert s.min_separation_m == pytest.approx(sep + 2 * R_VEH, abs=1e-12)
