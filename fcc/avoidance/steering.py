@@ -470,11 +470,8 @@ def _chain(
     """Beyond the paper: the obstacle to steer around so that side ``side`` holds through a group. When the way
     around ``det`` on that side meets another obstacle's E_br, the way around that one on the same side is tried,
     up to ``chain_length`` obstacles; the last one whose way is clear of all (None: none is). ``ws``: the own
-    velocity of the static obstacles' boxes and of the movers'. A static obstacle's group is the static obstacles
-    around it (a mover that crosses the way is avoided for itself when it comes into its box)."""
+    velocity of the static obstacles' boxes and of the movers'."""
     d, e, movers = z - zp, derived[0], derived[2]
-    if not det.moving and not p.paper:
-        e = np.where(movers, -1.0, e)
     cur, seen = det, {det.index}
     for _ in range(p.chain_length):
         j = _first_blocker(obstacles, p, d, _way(zp, cur, p, side), speed, cur.index, e)
