@@ -463,6 +463,11 @@ def _choose_side(
     return 0
 
 
+def _box_own(ws: tuple[complex, complex], derived: Derived, k: int) -> complex:
+    """The own velocity obstacle k's box is laid along: ``ws`` = (the static obstacles', the movers')."""
+    return ws[1] if derived[2][k] else ws[0]
+
+
 def _chain(
     zp: complex, ws: tuple[complex, complex], det: Detection, obstacles: ObstacleSet, p: AvoidanceParams, side: int,
     speed: float, z: np.ndarray, derived: Derived,
@@ -471,7 +476,7 @@ def _chain(
     around ``det`` on that side meets another obstacle's E_br, the way around that one on the same side is tried,
     up to ``chain_length`` obstacles; the last one whose way is clear of all (None: none is). ``ws``: the own
     velocity of the static obstacles' boxes and of the movers'."""
-    d, e, movers = z - zp, derived[0], derived[2]
+    d, e = z - zp, derived[0]
     cur, seen = det, {det.index}
     for _ in range(p.chain_length):
         j = _first_blocker(obstacles, p, d, _way(zp, cur, p, side), speed, cur.index, e)
@@ -480,7 +485,7 @@ def _chain(
         if j in seen:
             return None
         seen.add(j)
-        cur = _engage(obstacles, j, zp, ws[1] if movers[j] else ws[0], z.item(j), p)
+        cur = _engage(obstacles, j, zp, _box_own(ws, derived, j), z.item(j), p)
     return None
 
 
@@ -632,7 +637,7 @@ class SteeringAvoider:
         return det.side, False
 
     def _arrays_for(self, obstacles: ObstacleSet) -> Derived:
-        """E_br and r + l_dmin of this picture, worked out once per picture and parameter set."""
+        """E_br, r + l_dmin and the movers of this picture, worked out once per picture and parameter set."""
         got = self._derived
         if got is None or got[0] is not obstacles or got[1] is not self.params:
             got = (obstacles, self.params, _arrays(obstacles, self.params))
@@ -664,11 +669,11 @@ class SteeringAvoider:
         w, reach = _box_velocity(velocity_ne_m_s, desired_velocity_ne_m_s, p), math.inf
         if goal_ne_m is not None and not p.paper:
             reach = abs(complex(goal_ne_m[0], goal_ne_m[1]) - zp)
-        ws, movers = (w, own), derived[2]
+        ws = (w, own)
         z = _centers(obstacles, now_usec)
         d = z - zp
         k = _detect_core(obstacles, p, w, d, -1, derived, reach, None if w == own else own)
-        det = None if k < 0 else _engage(obstacles, k, zp, ws[1] if movers[k] else w, z.item(k), p)
+        det = None if k < 0 else _engage(obstacles, k, zp, _box_own(ws, derived, k), z.item(k), p)
         if not p.paper:  # the turn onto the desired velocity, which the boxes along it do not see
             j = _momentum_threat(obstacles, p, complex(*velocity_ne_m_s), complex(*desired_velocity_ne_m_s), d,
                                  derived)  # fmt: skip
@@ -682,7 +687,7 @@ class SteeringAvoider:
             elif h == k:
                 held = det  # still in the box: not passed
             else:
-                held = _engage(obstacles, h, zp, ws[1] if movers[h] else w, z.item(h), p)
+                held = _engage(obstacles, h, zp, _box_own(ws, derived, h), z.item(h), p)
                 beyond_goal = not held.moving and held.x_ip_m > reach
                 if beyond_goal or passed(position_ne_m, desired_velocity_ne_m_s, held, p):
                     self.reset()
