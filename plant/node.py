@@ -24,6 +24,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from hil_bridge.contract import ActuatorCommand, GpsFix
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
+from hil_bridge.rates import DEFAULT_HIL_RATE_HZ, MAX_HIL_RATE_HZ, MIN_HIL_RATE_HZ, hil_rate_problem
 from hil_bridge.runtime import prepare_hot_loop
 from hil_bridge.serial_line import FaultPhase, LinkClosed, VirtualSerialLine, checked_schedule, parse_fault_phase
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_config
@@ -44,7 +45,7 @@ SIGNAL_LOSS_ROTOR_STOP_S = 1.0
 class PlantOptions:
     pty_dir: Path
     lockstep: bool = True
-    rate_hz: float = 250.0
+    rate_hz: float = DEFAULT_HIL_RATE_HZ
     baud: int = 921600
     paced: bool = False
     seed: int = 0
@@ -295,6 +296,7 @@ class PlantNode:
             "collisions": clear["collisions"],
             "min_separation_m": clear["min_separation_m"],
             "sim_time_s": round(sim.time_s, 3),
+            "hil_rate_hz": sim.rate_hz,
             "wall_time_s": round(wall_s, 3),
             "real_time_factor": round(sim.time_s / wall_s, 3) if wall_s > 0 else None,
             "late_steps": sum(v["late_steps"] for v in vehicles),  # type: ignore[misc]
@@ -336,7 +338,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help="(default)")
     mode.add_argument("--realtime", dest="lockstep", action="store_false", help="pace steps by the wall clock")
-    p.add_argument("--rate-hz", type=float, default=250.0, help="simulation and HIL_SENSOR rate (default 250)")
+    p.add_argument("--rate-hz", type=float, default=DEFAULT_HIL_RATE_HZ,
+                   help=f"simulation and HIL_SENSOR rate, {MIN_HIL_RATE_HZ:g}..{MAX_HIL_RATE_HZ:g} (default 250)")
     p.add_argument("--baud", type=int, default=921600)
     p.add_argument("--paced", action="store_true", help="pace each line at baud/10 bytes per second like RS232")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's, or 0)")
@@ -375,6 +378,9 @@ def hil_fault_schedule(texts: list[str]) -> tuple[FaultPhase, ...]:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if (problem := hil_rate_problem(args.rate_hz)) is not None:
+        print(f"ruav-plant: --rate-hz: {problem}", file=sys.stderr)
+        return 2
     try:
         scenario: Scenario = load_scenario(args.scenario) if args.scenario else default_scenario(args.vehicles or 1)
         scenario = with_wind_flags(scenario, args.wind, args.turbulence)

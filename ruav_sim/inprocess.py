@@ -63,10 +63,10 @@ class InProcessResult:
 
 
 def fly(scenario: Scenario, avoider: str = "steering", avoidance: bool = True, duration_s: float = 400.0,
-        truth_rate_hz: float = 10.0) -> InProcessResult:  # fmt: skip
-    """Fly ``scenario`` as ruav-sim would, in this process."""
+        truth_rate_hz: float = 10.0, hil_rate_hz: float = 250.0) -> InProcessResult:  # fmt: skip
+    """Fly ``scenario`` as ruav-sim would, in this process (``hil_rate_hz``: the plant's step and HIL_SENSOR rate)."""
     wall0 = time.monotonic()
-    sim = Simulation(scenario, seed=scenario.seed)
+    sim = Simulation(scenario, rate_hz=hil_rate_hz, seed=scenario.seed)
     frame = LocalFrame(scenario.home)
     code = algorithm_code(avoider)
     costs: list[int] = []
@@ -140,4 +140,5 @@ def _plant_summary(sim: Simulation) -> dict:
                          "planned_length_m": round(spec.planned_length_m, 3),
                          "flight_time_s": round(v.airborne_s, 3)})  # fmt: skip
     return {"scenario": sim.scenario.name, "vehicles": vehicles, "collisions": clear["collisions"],
-            "min_separation_m": clear["min_separation_m"], "sim_time_s": round(sim.time_s, 3)}  # fmt: skip
+            "min_separation_m": clear["min_separation_m"], "sim_time_s": round(sim.time_s, 3),
+            "hil_rate_hz": sim.rate_hz}  # fmt: skip

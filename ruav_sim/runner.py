@@ -31,6 +31,7 @@ from pymavlink.dialects.v20 import common as M
 import gcs
 from fcc.avoidance import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_code
 from hil_bridge.geo import LocalFrame
+from hil_bridge.rates import DEFAULT_HIL_RATE_HZ, MAX_HIL_RATE_HZ, MIN_HIL_RATE_HZ, hil_rate_problem
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_argv, flightgear_config
 from plant.flightgear.sender import FlightGearConfig
 from plant.scenario import ScenarioError, load_scenario, with_wind_flags
@@ -66,6 +67,7 @@ class SimOptions:
     # lockstep (a loaded machine can hold an FCC up longer than the plant's 0.5 s default), the plant's own in real time
     answer_timeout_s: float | None = None
     figures: bool = True
+    hil_rate_hz: float = DEFAULT_HIL_RATE_HZ  # the plant's step and HIL_SENSOR rate (hil_bridge/rates.py)
 
 
 class _Lines:
@@ -100,7 +102,7 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         plant_cmd = [sys.executable, "-m", "plant", "--scenario", str(scenario_path), "--pty-dir", pty_dir,
                      "--model", options.model, "--truth-log", str(out / "truth.npz"),
                      "--summary-json", str(out / "plant_summary.json"), "--pause-at-s", str(SETUP_AT_S),
-                     "--duration-s", str(options.duration_s)]  # fmt: skip
+                     "--duration-s", str(options.duration_s), "--rate-hz", str(options.hil_rate_hz)]  # fmt: skip
         if not options.lockstep:
             plant_cmd.append("--realtime")
         plant_cmd += flightgear_argv(options.flightgear)
@@ -239,6 +241,7 @@ def _summary(plant: dict, complete: dict[int, bool], wall_s: float) -> dict:
         "collisions": plant["collisions"],
         "min_separation_m": plant["min_separation_m"],
         "sim_time_s": sim_s,
+        "hil_rate_hz": plant.get("hil_rate_hz", DEFAULT_HIL_RATE_HZ),
         "wall_time_s": round(wall_s, 3),
         "real_time_factor": round(sim_s / wall_s, 3) if wall_s > 0 else None,  # the whole run, set-up included
         "flight_real_time_factor": plant.get("flight_real_time_factor"),  # from the end of set-up to the end
@@ -278,15 +281,21 @@ def main(argv: list[str] | None = None) -> int:
     add_flightgear_arguments(p)
     p.add_argument("--wind", metavar="SPEED@FROM_DEG", help="steady wind over the scenario's (e.g. 5@270)")
     p.add_argument("--turbulence", metavar="LEVEL", help="Dryden turbulence: none, light, moderate or severe")
+    p.add_argument("--hil-rate-hz", type=float, default=DEFAULT_HIL_RATE_HZ, metavar="HZ",
+                   help=f"the HIL step rate, {MIN_HIL_RATE_HZ:g}..{MAX_HIL_RATE_HZ:g} "
+                   f"(default {DEFAULT_HIL_RATE_HZ:g}; 100 for many vehicles, docs/scale.md)")
     args = p.parse_args(argv)
     if not args.scenario.exists():
         print(f"ruav-sim: {args.scenario}: no such file", file=sys.stderr)
+        return 2
+    if (problem := hil_rate_problem(args.hil_rate_hz)) is not None:
+        print(f"ruav-sim: --hil-rate-hz: {problem}", file=sys.stderr)
         return 2
     out = args.out or Path("out") / args.scenario.stem
     opts = SimOptions(model=args.model, lockstep=args.lockstep, duration_s=args.duration_s,
                       extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance, avoider=args.avoider,
                       flightgear=flightgear_config(args), wind=args.wind,
-                      turbulence=args.turbulence)  # fmt: skip
+                      turbulence=args.turbulence, hil_rate_hz=args.hil_rate_hz)  # fmt: skip
     try:
         import ruav_sim.figures  # noqa: F401 - before a minute of flying: the figures need matplotlib
     except ImportError as exc:

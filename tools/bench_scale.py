@@ -12,6 +12,7 @@ HIL_SENSOR/HIL_ACTUATOR_CONTROLS echo between two processes, as tools/bench_link
     python tools/bench_scale.py --write-scenario scenarios/sixteen_swap.toml --n 16 --no-lockstep --no-realtime
     python tools/bench_scale.py --inprocess --n 8 --duration-s 60   # the in-process lane's CPU per vehicle-step
     python tools/bench_scale.py --inprocess --scenario scenarios/paper_case3.toml --duration-s 60
+    python tools/bench_scale.py --n 8,16 --hil-rate-hz 250,100   # each N at both HIL rates (ruav-sim --hil-rate-hz)
 
 With --inprocess the same circle swaps (or --scenario's file) are flown in this process instead (the sweep's lane,
 ``ruav_sim.inprocess.fly``: plant ``Simulation`` and one ``FlightComputer`` per vehicle, no ptys), and the table
@@ -31,11 +32,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from hil_bridge.rates import DEFAULT_HIL_RATE_HZ, hil_rate_problem
 from plant.scenario import load_scenario
 from ruav_sim.inprocess import fly as fly_inprocess
 from ruav_sim.runner import SimOptions, run
-
-RATE_HZ = 250.0
 
 
 def circle_swap_toml(n: int, radius_m: float | None = None, speed_m_s: float = 4.0, seed: int = 16) -> str:
@@ -77,32 +77,36 @@ def fcc_cpu_s(out: Path) -> float:
     return total
 
 
-def fly(n: int, lockstep: bool, duration_s: float, workdir: Path) -> dict:
+def fly(n: int, lockstep: bool, duration_s: float, workdir: Path, rate_hz: float = DEFAULT_HIL_RATE_HZ) -> dict:
     scenario = workdir / f"swap{n}.toml"
     scenario.write_text(circle_swap_toml(n))
-    out = workdir / f"out{n}{'' if lockstep else 'rt'}"
-    summary = run(scenario, out, SimOptions(lockstep=lockstep, duration_s=duration_s, quiet=True, figures=False))
+    out = workdir / f"out{n}{'' if lockstep else 'rt'}_{rate_hz:g}"
+    options = SimOptions(lockstep=lockstep, duration_s=duration_s, quiet=True, figures=False, hil_rate_hz=rate_hz)
+    summary = run(scenario, out, options)
     plant = json.loads((out / "plant_summary.json").read_text())
-    steps = plant["flight_sim_s"] * RATE_HZ * n  # the flight: from the end of set-up, when the FCCs have armed
+    steps = plant["flight_sim_s"] * rate_hz * n  # the flight: from the end of set-up, when the FCCs have armed
     summary["plant_cpu_us_per_vehicle_step"] = 1e6 * plant["flight_cpu_s"] / max(steps, 1.0)
     summary["fcc_cpu_us_per_vehicle_step"] = 1e6 * fcc_cpu_s(out) / max(steps, 1.0)
     return summary
 
 
-def inprocess_table(scenarios: list[Path], duration_s: float) -> None:
+def inprocess_table(scenarios: list[Path], duration_s: float, rates_hz: list[float]) -> None:
     """Each scenario flown in this process: CPU microseconds per vehicle-step (process time over the steps)."""
     print(f"in process, avoidance on (machine: {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f})")
-    print(f"{'scenario':>24} {'N':>3} {'sim s':>6} {'CPU s':>7} {'us/veh-step':>11} {'complete':>8} {'collisions':>10}")
+    print(f"{'scenario':>24} {'N':>3} {'Hz':>4} {'sim s':>6} {'CPU s':>7} {'us/veh-step':>11} {'CPU s/sim s':>11} "
+          f"{'complete':>8} {'collisions':>10}")  # fmt: skip
     for path in scenarios:
         scenario = load_scenario(path)
         n = len(scenario.vehicles)
-        t0 = time.process_time()
-        s = fly_inprocess(scenario, duration_s=duration_s).summary
-        cpu = time.process_time() - t0
-        steps = s["sim_time_s"] * RATE_HZ * n
-        done = sum(v["mission_complete"] for v in s["vehicles"])
-        print(f"{path.stem:>24} {n:>3} {s['sim_time_s']:>6.0f} {cpu:>7.2f} {1e6 * cpu / max(steps, 1.0):>11.0f} "
-              f"{done:>5}/{n:<2} {s['collisions']:>10}", flush=True)  # fmt: skip
+        for rate in rates_hz:
+            t0 = time.process_time()
+            s = fly_inprocess(scenario, duration_s=duration_s, hil_rate_hz=rate).summary
+            cpu = time.process_time() - t0
+            steps = s["sim_time_s"] * rate * n
+            done = sum(v["mission_complete"] for v in s["vehicles"])
+            print(f"{path.stem:>24} {n:>3} {rate:>4g} {s['sim_time_s']:>6.0f} {cpu:>7.2f} "
+                  f"{1e6 * cpu / max(steps, 1.0):>11.0f} {cpu / max(s['sim_time_s'], 1e-9):>11.3f} "
+                  f"{done:>5}/{n:<2} {s['collisions']:>10}", flush=True)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -117,8 +121,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--inprocess", action="store_true", help="fly in this process instead (CPU per vehicle-step)")
     p.add_argument("--scenario", type=Path, action="append", help="with --inprocess: fly this file (repeatable) "
                    "instead of the circle swaps of --n")  # fmt: skip
+    p.add_argument("--hil-rate-hz", default=f"{DEFAULT_HIL_RATE_HZ:g}",
+                   help="HIL step rates to fly each N at, e.g. 250,100 (default 250)")  # fmt: skip
     args = p.parse_args(argv)
     ns = [int(x) for x in args.n.split(",") if x]
+    rates = [float(x) for x in args.hil_rate_hz.split(",") if x]
+    for rate in rates:
+        if (problem := hil_rate_problem(rate)) is not None:
+            print(f"bench_scale: --hil-rate-hz: {problem}", file=sys.stderr)
+            return 2
     if args.write_scenario is not None:
         args.write_scenario.write_text(circle_swap_toml(ns[0]))
         print(f"wrote {args.write_scenario}")
@@ -126,39 +137,42 @@ def main(argv: list[str] | None = None) -> int:
         work = Path(tmp)
         if args.inprocess:
             if args.scenario:
-                inprocess_table(args.scenario, args.duration_s)
+                inprocess_table(args.scenario, args.duration_s, rates)
                 return 0
             paths = []
             for n in ns:
                 paths.append(work / f"swap{n}.toml")
                 paths[-1].write_text(circle_swap_toml(n))
-            inprocess_table(paths, args.duration_s)
+            inprocess_table(paths, args.duration_s, rates)
             return 0
         if not args.no_lockstep:
             print("lockstep, circle swap, avoidance on (machine: "
                   f"{os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f})")  # fmt: skip
-            print(f"{'N':>3} {'sim s':>6} {'RTF':>6} {'flight RTF':>10} {'plant us/veh-step':>17} "
+            print(f"{'N':>3} {'Hz':>4} {'sim s':>6} {'RTF':>6} {'flight RTF':>10} {'plant us/veh-step':>17} "
                   f"{'FCC us/veh-step':>15} {'pty bound RTF':>13} {'complete':>8} {'collisions':>10}")  # fmt: skip
             for n in ns:
-                s = fly(n, True, args.duration_s, work)
-                bound = pty_bound_hz() / RATE_HZ
-                done = sum(v["mission_complete"] for v in s["vehicles"])
-                print(f"{n:>3} {s['sim_time_s']:>6.0f} {s['real_time_factor']:>6.2f} "
-                      f"{s['flight_real_time_factor']:>10.2f} {s['plant_cpu_us_per_vehicle_step']:>17.0f} "
-                      f"{s['fcc_cpu_us_per_vehicle_step']:>15.0f} {bound:>13.1f} {done:>5}/{n:<2} "
-                      f"{s['collisions']:>10}", flush=True)  # fmt: skip
+                for rate in rates:
+                    s = fly(n, True, args.duration_s, work, rate)
+                    bound = pty_bound_hz() / rate
+                    done = sum(v["mission_complete"] for v in s["vehicles"])
+                    print(f"{n:>3} {rate:>4g} {s['sim_time_s']:>6.0f} {s['real_time_factor']:>6.2f} "
+                          f"{s['flight_real_time_factor']:>10.2f} {s['plant_cpu_us_per_vehicle_step']:>17.0f} "
+                          f"{s['fcc_cpu_us_per_vehicle_step']:>15.0f} {bound:>13.1f} {done:>5}/{n:<2} "
+                          f"{s['collisions']:>10}", flush=True)  # fmt: skip
         if not args.no_realtime:
             print(f"--realtime, {args.realtime_flight_s:g} s of flight")
-            print(f"{'N':>3} {'missed deadlines':>16} {'late steps':>10} {'late answers':>12} {'complete':>8} "
-                  f"{'collisions':>10}")  # fmt: skip
+            print(f"{'N':>3} {'Hz':>4} {'missed deadlines':>16} {'late steps':>10} {'late answers':>12} "
+                  f"{'complete':>8} {'collisions':>10}")  # fmt: skip
             for n in [int(x) for x in args.realtime_n.split(",") if x]:
-                s = fly(n, False, args.realtime_flight_s + 6.0, work)
-                done = sum(v["mission_complete"] for v in s["vehicles"])
-                late_answers = sum(v.get("late_answers", 0) for v in s["vehicles"])
-                print(f"{n:>3} {s['missed_deadlines']:>16} {s['late_steps']:>10} {late_answers:>12} "
-                      f"{done:>5}/{n:<2} {s['collisions']:>10}", flush=True)  # fmt: skip
-                per_vehicle = {v["sysid"]: v["missed_deadlines"] for v in s["vehicles"]}
-                print(f"    missed deadlines per vehicle: {per_vehicle}; flight RTF {s['flight_real_time_factor']}")
+                for rate in rates:
+                    s = fly(n, False, args.realtime_flight_s + 6.0, work, rate)
+                    done = sum(v["mission_complete"] for v in s["vehicles"])
+                    late_answers = sum(v.get("late_answers", 0) for v in s["vehicles"])
+                    print(f"{n:>3} {rate:>4g} {s['missed_deadlines']:>16} {s['late_steps']:>10} {late_answers:>12} "
+                          f"{done:>5}/{n:<2} {s['collisions']:>10}", flush=True)  # fmt: skip
+                    per_vehicle = {v["sysid"]: v["missed_deadlines"] for v in s["vehicles"]}
+                    print(f"    missed deadlines per vehicle: {per_vehicle}; "
+                          f"flight RTF {s['flight_real_time_factor']}")  # fmt: skip
     return 0
 
 
