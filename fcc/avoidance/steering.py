@@ -22,12 +22,13 @@ numpy expression over all of them; the chosen obstacle is then worked out in pla
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from fcc.avoidance.base import SAFETY_MARGIN_M, AvoidanceCommand
 from fcc.avoidance.obstacles import ALL_SOURCES, RUAV_RADIUS_M, TRAFFIC, Obstacle, ObstacleSet
+from fcc.avoidance.stopping import StoppingParams, limit_approach
 
 NE = tuple[float, float]
 RIGHT = 1
@@ -65,10 +66,18 @@ class AvoidanceParams:
     chain_length: int = 4  # obstacles of a group the side is held through (the way around each, in turn)
     mover_margin_m: float = 0.3  # added to the waypoint circle of a mover (extrapolated from a 2 Hz picture)
     turn_accel_m_s2: float = 3.0  # how fast the vehicle changes its velocity: its path while turning is predicted
+    # the last guard (fcc/avoidance/stopping.py): no approach faster than a stop short of stop_clearance_m allows
+    stop_accel_m_s2: float = 1.5
+    stop_reaction_s: float = 0.7
+    stop_clearance_m: float = 1.0
 
     @property
     def half_width_m(self) -> float:
         return self.vehicle_radius_m + self.safety_margin_m
+
+    @property
+    def stopping(self) -> StoppingParams:
+        return StoppingParams(self.stop_accel_m_s2, self.stop_reaction_s, self.stop_clearance_m)
 
 
 DEFAULT_PARAMS = AvoidanceParams()
@@ -654,8 +663,37 @@ class SteeringAvoider:
         max_speed_m_s: float | None = None,
         goal_ne_m: NE | None = None,
     ) -> AvoidanceOutput:
-        """The velocity command for this cycle from the guidance's desired velocity (docs/avoidance.md); the box
-        method does not use the goal."""
+        """The velocity command for this cycle from the guidance's desired velocity (docs/avoidance.md). The
+        paper's box method does not use the goal; beyond the paper it bounds the static boxes (rule 9), and every
+        command, active or not, passes the stopping guard (rule 12)."""
+        out = self._steer(position_ne_m, velocity_ne_m_s, desired_velocity_ne_m_s, obstacles, now_usec,
+                          max_speed_m_s, goal_ne_m)  # fmt: skip
+        p = self.params
+        if p.paper or not p.enabled or len(obstacles) == 0 or out.braking:
+            return out
+        still = ~self._arrays_for(obstacles)[2]  # the static obstacles: a mover's box already sees it coming
+        if not still.any():
+            return out
+        v = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1])
+        d = obstacles.z[still] - complex(position_ne_m[0], position_ne_m[1])
+        guarded = limit_approach(v, d, obstacles.radii_m[still], np.zeros(d.shape, complex), p.vehicle_radius_m,
+                                 p.stopping, complex(velocity_ne_m_s[0], velocity_ne_m_s[1]))  # fmt: skip
+        if guarded == v:
+            return out
+        guarded = _limit(guarded, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)
+        return replace(out, velocity_ne_m_s=(guarded.real, guarded.imag), active=True)
+
+    def _steer(
+        self,
+        position_ne_m: NE,
+        velocity_ne_m_s: NE,
+        desired_velocity_ne_m_s: NE,
+        obstacles: ObstacleSet,
+        now_usec: int,
+        max_speed_m_s: float | None,
+        goal_ne_m: NE | None,
+    ) -> AvoidanceOutput:
+        """ODA + OAA: the box method's command (with rules 8-11 beyond the paper)."""
         p = self.params
         if not p.enabled or len(obstacles) == 0:
             if self._held is not None:

@@ -298,7 +298,7 @@ class PointMass:
         if self.avoider is not None:
             out = self.avoider.update(self.p, self.v, cmd, obstacles, now_usec)
             cmd = out.velocity_ne_m_s
-            if out.active:
+            if out.active and out.detection is not None:  # the box method's (not the stopping guard's alone)
                 self.sides.add(out.side)
         dvn, dve = cmd[0] - self.v[0], cmd[1] - self.v[1]
         k = min(1.0, A_MAX * DT_S / max(math.hypot(dvn, dve), 1e-12))
