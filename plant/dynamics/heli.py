@@ -15,7 +15,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from plant.dynamics import heli_kernel
 from plant.dynamics.params import HeliParams
 from plant.dynamics.state import CALM, RotorControls, RotorcraftState, Vec3
 
@@ -65,7 +64,7 @@ class SmallHelicopter:
     plant/dynamics/heli_reference.py; this class validates dt and builds the frozen states.
     """
 
-    __slots__ = ("params", "ground_z_ned_m", "max_substep_s", "_c", "_g")
+    __slots__ = ("params", "ground_z_ned_m", "max_substep_s", "_c", "_g", "_step", "_sf", "_loads", "_deriv")
 
     def __init__(
         self,
@@ -78,8 +77,14 @@ class SmallHelicopter:
         self.params = params if params is not None else HeliParams()
         self.ground_z_ned_m = float(ground_z_ned_m)
         self.max_substep_s = float(max_substep_s)
+        # Imported here, not at the top: numba and the kernels' cache load take ~0.4 s of CPU, which a process that
+        # imports plant.dynamics only for its types, yaw_rad or rotate_ned_to_body need not pay.
+        from plant.dynamics import heli_kernel
+
         self._c = heli_kernel.pack_constants(self.params, inflow_tol, inflow_max_iter)
         self._g = self.params.gravity_m_s2
+        self._step, self._sf = heli_kernel.step, heli_kernel.specific_force
+        self._loads, self._deriv = heli_kernel.loads, heli_kernel.airborne_derivative
 
     @property
     def vehicle_radius_m(self) -> float:
@@ -104,14 +109,14 @@ class SmallHelicopter:
         n_sub = max(1, math.ceil(dt_s / self.max_substep_s - 1e-9))
         s, u = state, controls
         try:
-            out = heli_kernel.step(
+            out = self._step(
                 self._c, s.position_ned_m, s.velocity_ned_m_s, s.attitude_q, s.body_rates_frd_rad_s, s.flapping_rad,
                 s.inflow_m_s, s.tail_inflow_m_s, s.on_ground, self.ground_z_ned_m, u.lateral_cyclic,
                 u.longitudinal_cyclic, u.tail_pitch, u.collective, dt_s, n_sub, wind_ned_m_s,
             )  # fmt: skip
         except TypeError:  # not tuples of numbers (lists, arrays): the same values as float tuples
             args = _state_args(s)
-            out = heli_kernel.step(
+            out = self._step(
                 self._c, *args[:7], bool(s.on_ground), self.ground_z_ned_m, *_control_args(u), float(dt_s), n_sub,
                 _floats(wind_ned_m_s, 3),
             )  # fmt: skip
@@ -131,13 +136,13 @@ class SmallHelicopter:
         """
         s, u = state, controls
         try:
-            return heli_kernel.specific_force(
+            return self._sf(
                 self._c, s.position_ned_m, s.velocity_ned_m_s, s.attitude_q, s.body_rates_frd_rad_s, s.flapping_rad,
                 s.inflow_m_s, s.tail_inflow_m_s, s.on_ground, self.ground_z_ned_m, u.lateral_cyclic,
                 u.longitudinal_cyclic, u.tail_pitch, u.collective, wind_ned_m_s,
             )  # fmt: skip
         except TypeError:
-            return heli_kernel.specific_force(
+            return self._sf(
                 self._c, *_state_args(s), bool(s.on_ground), self.ground_z_ned_m, *_control_args(u),
                 _floats(wind_ned_m_s, 3),
             )  # fmt: skip
@@ -152,13 +157,13 @@ class SmallHelicopter:
         """Forces and moments at this state in this wind (inflows converged from the state's warm start)."""
         s, u = state, controls
         try:
-            out = heli_kernel.loads(
+            out = self._loads(
                 self._c, s.position_ned_m, s.velocity_ned_m_s, s.attitude_q, s.body_rates_frd_rad_s, s.flapping_rad,
                 s.inflow_m_s, s.tail_inflow_m_s, u.lateral_cyclic, u.longitudinal_cyclic, u.tail_pitch, u.collective,
                 wind_ned_m_s,
             )  # fmt: skip
         except TypeError:
-            out = heli_kernel.loads(self._c, *_state_args(s), *_control_args(u), _floats(wind_ned_m_s, 3))
+            out = self._loads(self._c, *_state_args(s), *_control_args(u), _floats(wind_ned_m_s, 3))
         return HeliLoads(*out)
 
     def rotor_thrust_n(self, state: RotorcraftState, controls: RotorControls) -> float:
@@ -168,12 +173,12 @@ class SmallHelicopter:
         """d/dt of (n, e, d, vn, ve, vd, qw, qx, qy, qz, p, q, r, a1s, b1s), ground ignored (trim, linearization)."""
         s, u = state, controls
         try:
-            return heli_kernel.airborne_derivative(
+            return self._deriv(
                 self._c, s.position_ned_m, s.velocity_ned_m_s, s.attitude_q, s.body_rates_frd_rad_s, s.flapping_rad,
                 s.inflow_m_s, s.tail_inflow_m_s, u.lateral_cyclic, u.longitudinal_cyclic, u.tail_pitch, u.collective,
             )  # fmt: skip
         except TypeError:
-            return heli_kernel.airborne_derivative(self._c, *_state_args(s), *_control_args(u))
+            return self._deriv(self._c, *_state_args(s), *_control_args(u))
 
 
 def _floats(values: Sequence[float], n: int) -> tuple[float, ...]:
