@@ -13,7 +13,8 @@ Each sensor's parameters are a frozen dataclass; every field carries its unit in
   [P]     a choice of this project, physically plausible, documented in docs/plant-world.md.
 
 Randomness comes only from the `numpy.random.Generator` handed to `SensorSuite`; normal deviates are drawn in blocks
-(one generator call per few hundred IMU samples), so `imu_sample` costs a few microseconds of plain Python.
+(one generator call per few hundred IMU samples); `imu_sample`'s arithmetic is one numba kernel
+(plant/sensors_kernel.py), which takes those deviates as they come and gives the floats the pure Python gave.
 """
 
 from __future__ import annotations
@@ -170,12 +171,8 @@ def _gauss_markov_coefficients(sigma_rw: float, tau_s: float, dt_s: float) -> tu
     return phi, sigma_rw * math.sqrt(0.5 * tau_s * (1.0 - phi * phi))
 
 
-def _quantize(x: float, step: float, limit: float) -> float:
-    if x > limit:
-        x = limit
-    elif x < -limit:
-        x = -limit
-    return round(x / step) * step if step > 0.0 else x
+def _floats(values: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple(float(v) for v in values)
 
 
 # --- the suite -------------------------------------------------------------------------------------------------
@@ -183,7 +180,6 @@ def _quantize(x: float, step: float, limit: float) -> float:
 _IMU_DRAWS = 16  # normals per IMU sample: accel 3, gyro 3, accel drift 3, gyro drift 3, mag 3, baro 1
 _TEMP_DRAWS = 1
 _BLOCK_SAMPLES = 256  # IMU samples per generator call
-_R_AIR = 287.053  # J/(kg K), dry air: the pitot's density from the barometer's pressure and temperature
 
 
 class SensorSuite:
@@ -210,23 +206,31 @@ class SensorSuite:
         init = imu_rng.standard_normal(6).tolist()
         self._accel_turn_on = (a0 * init[0], a0 * init[1], a0 * init[2])
         self._gyro_turn_on = (g0 * init[3], g0 * init[4], g0 * init[5])
-        self._accel_drift = [0.0, 0.0, 0.0]
-        self._gyro_drift = [0.0, 0.0, 0.0]
+        # The sample's maths is a numba kernel (plant/sensors_kernel.py), imported here so that importing this module
+        # for its parameter classes does not start numba.
+        from plant import sensors_kernel as k
 
-        self._buf: list[float] = []
+        self._imu = k.imu
+        self._drift = np.zeros(6)  # Gauss-Markov drifts: accel xyz, gyro xyz (the kernel advances them in place)
+        self._buf = np.empty(0)  # a block of normal deviates from the IMU stream, consumed from index _i
         self._i = 0
         self._last_imu_usec: int | None = None
         self._dt_usec = -1
-        self._coef = (0.0, 0.0, 1.0, 0.0, 1.0, 0.0)  # accel sigma, gyro sigma, accel phi, sd, gyro phi, sd
-        self._set_dt(max(1, round(1e6 / imu.nominal_rate_hz)))
-
         baro, mag = params.baro, params.mag
-        self._home_alt_m = frame.home.alt_msl_m
-        self._p0 = baro.sea_level_pressure_pa
-        self._kh = baro.isa_coefficient_per_m
-        self._exp = baro.isa_exponent
-        self._inv_exp = 1.0 / baro.isa_exponent
-        self._field = mag.field_ned_gauss
+        c = self._c = np.zeros(k.N_CONSTANTS)
+        c[k.AT0], c[k.AT1], c[k.AT2] = self._accel_turn_on
+        c[k.GT0], c[k.GT1], c[k.GT2] = self._gyro_turn_on
+        c[k.QA], c[k.LA] = imu.accel_quantization_m_s2, imu.accel_range_m_s2
+        c[k.QG], c[k.LG] = imu.gyro_quantization_rad_s, imu.gyro_range_rad_s
+        c[k.SM] = mag.noise_sigma_gauss
+        c[k.FIELD_N], c[k.FIELD_E], c[k.FIELD_D] = mag.field_ned_gauss
+        c[k.HOME_ALT] = frame.home.alt_msl_m
+        c[k.P0], c[k.KH], c[k.EXP] = baro.sea_level_pressure_pa, baro.isa_coefficient_per_m, baro.isa_exponent
+        c[k.INV_EXP] = 1.0 / baro.isa_exponent
+        c[k.SIGMA_P] = baro.pressure_noise_sigma_pa
+        c[k.T0], c[k.LAPSE] = baro.sea_level_temperature_degc, baro.lapse_rate_k_per_m
+        c[k.SIGMA_T] = baro.temperature_noise_sigma_degc
+        self._set_dt(max(1, round(1e6 / imu.nominal_rate_hz)))
 
         gps = params.gps
         self._gps_period_usec = max(1, round(1e6 / gps.rate_hz))
@@ -243,14 +247,14 @@ class SensorSuite:
     @property
     def accel_bias_frd_m_s2(self) -> Vec3:
         """The accelerometer's current total bias (turn-on + drift)."""
-        t, d = self._accel_turn_on, self._accel_drift
+        t, d = self._accel_turn_on, self._drift.tolist()
         return (t[0] + d[0], t[1] + d[1], t[2] + d[2])
 
     @property
     def gyro_bias_frd_rad_s(self) -> Vec3:
         """The gyroscope's current total bias (turn-on + drift)."""
-        t, d = self._gyro_turn_on, self._gyro_drift
-        return (t[0] + d[0], t[1] + d[1], t[2] + d[2])
+        t, d = self._gyro_turn_on, self._drift.tolist()
+        return (t[0] + d[3], t[1] + d[4], t[2] + d[5])
 
     @property
     def gps_error_ned_m(self) -> Vec3:
@@ -266,14 +270,15 @@ class SensorSuite:
         pa, sa = _gauss_markov_coefficients(imu.accel_bias_random_walk_m_s3_rthz, imu.accel_bias_correlation_time_s, dt)
         pg, sg = _gauss_markov_coefficients(imu.gyro_bias_random_walk_rad_s2_rthz, imu.gyro_bias_correlation_time_s, dt)
         inv_sqrt_dt = 1.0 / math.sqrt(dt)
-        self._coef = (
+        c = self._c
+        c[0:6] = (
             imu.accel_noise_density_m_s2_rthz * inv_sqrt_dt,
             imu.gyro_noise_density_rad_s_rthz * inv_sqrt_dt,
             pa,
             sa,
             pg,
             sg,
-        )
+        )  # plant/sensors_kernel.py's SA, SG, PA, DA, PG, DG
         self._dt_usec = dt_usec
 
     def imu_sample(
@@ -290,59 +295,31 @@ class SensorSuite:
 
         i = self._i
         if i + _IMU_DRAWS + _TEMP_DRAWS > len(self._buf):
-            self._buf = self._imu_rng.standard_normal(_BLOCK_SAMPLES * (_IMU_DRAWS + _TEMP_DRAWS)).tolist()
+            self._buf = self._imu_rng.standard_normal(_BLOCK_SAMPLES * (_IMU_DRAWS + _TEMP_DRAWS))
             i = 0
-        n = self._buf[i : i + _IMU_DRAWS + _TEMP_DRAWS]
         self._i = i + _IMU_DRAWS + _TEMP_DRAWS
 
-        sa, sg, pa, da, pg, dg = self._coef
-        imu = self.params.imu
-        ad, gd = self._accel_drift, self._gyro_drift
-        ad[0] = pa * ad[0] + da * n[6]
-        ad[1] = pa * ad[1] + da * n[7]
-        ad[2] = pa * ad[2] + da * n[8]
-        gd[0] = pg * gd[0] + dg * n[9]
-        gd[1] = pg * gd[1] + dg * n[10]
-        gd[2] = pg * gd[2] + dg * n[11]
-        at, gt = self._accel_turn_on, self._gyro_turn_on
-        fx, fy, fz = specific_force_frd_m_s2
-        wx, wy, wz = state.body_rates_frd_rad_s
-        qa, la = imu.accel_quantization_m_s2, imu.accel_range_m_s2
-        qg, lg = imu.gyro_quantization_rad_s, imu.gyro_range_rad_s
-        accel = (
-            _quantize(fx + at[0] + ad[0] + sa * n[0], qa, la),
-            _quantize(fy + at[1] + ad[1] + sa * n[1], qa, la),
-            _quantize(fz + at[2] + ad[2] + sa * n[2], qa, la),
-        )
-        gyro = (
-            _quantize(wx + gt[0] + gd[0] + sg * n[3], qg, lg),
-            _quantize(wy + gt[1] + gd[1] + sg * n[4], qg, lg),
-            _quantize(wz + gt[2] + gd[2] + sg * n[5], qg, lg),
-        )
-
-        sm = self.params.mag.noise_sigma_gauss
-        mx, my, mz = ned_to_body(state.attitude_q, self._field)
-        mag = (mx + sm * n[12], my + sm * n[13], mz + sm * n[14])
-
-        baro = self.params.baro
-        alt_msl = self._home_alt_m - state.position_ned_m[2]
-        pressure = self._p0 * (1.0 - self._kh * alt_msl) ** self._exp + baro.pressure_noise_sigma_pa * n[15]
-        pressure_alt = (1.0 - (max(pressure, 0.0) / self._p0) ** self._inv_exp) / self._kh
-        temperature = (
-            baro.sea_level_temperature_degc
-            - baro.lapse_rate_k_per_m * alt_msl
-            + baro.temperature_noise_sigma_degc * n[16]
-        )
-        vn, ve, vd = state.velocity_ned_m_s
-        u_air = ned_to_body(state.attitude_q, (vn - wind_ned_m_s[0], ve - wind_ned_m_s[1], vd - wind_ned_m_s[2]))[0]
-        rho = pressure / (_R_AIR * (temperature + 273.15))
+        args = (
+            specific_force_frd_m_s2, state.body_rates_frd_rad_s, state.attitude_q, state.position_ned_m[2],
+            state.velocity_ned_m_s, wind_ned_m_s,
+        )  # fmt: skip
+        try:
+            accel, gyro, mag, pressure_hpa, diff_hpa, pressure_alt, temperature = self._imu(
+                self._c, self._drift, self._buf, i, *args
+            )
+        except TypeError:  # not tuples of numbers (lists, arrays): the same values as float tuples
+            sf, rates, q, down, vel, wind = args
+            accel, gyro, mag, pressure_hpa, diff_hpa, pressure_alt, temperature = self._imu(
+                self._c, self._drift, self._buf, i, _floats(sf), _floats(rates), _floats(q), float(down),
+                _floats(vel), _floats(wind),
+            )  # fmt: skip
         return SensorSample(
             time_usec=time_usec,
             accel_frd_m_s2=accel,
             gyro_frd_rad_s=gyro,
             mag_frd_gauss=mag,
-            abs_pressure_hpa=pressure * 0.01,
-            diff_pressure_hpa=0.005 * rho * u_air * u_air if u_air > 0.0 else 0.0,
+            abs_pressure_hpa=pressure_hpa,
+            diff_pressure_hpa=diff_hpa,
             pressure_alt_m=pressure_alt,
             temperature_degc=temperature,
             fields_updated=FIELDS_ALL,
