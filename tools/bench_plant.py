@@ -1,6 +1,9 @@
 """Plant bench: CPU cost of one step of the custom helicopter model (goal < 100 us per vehicle step).
 
-    python tools/bench_plant.py [--steps 5000] [--seconds 2]
+    python tools/bench_plant.py [--steps 5000] [--seconds 2] [--reference]
+
+--reference times the pure-Python model the numba kernels were written from (plant/dynamics/heli_reference.py)
+in place of the compiled one, for a before/after pair from one tree.
 
 (a) one vehicle, from hover trim with small control wiggles: per-step cost (time.perf_counter around each
     `step` of 4 ms), median and p99, and the cost of `specific_force_frd_m_s2` (the sensor model calls it per step);
@@ -103,9 +106,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--seconds", type=float, default=2.0)
+    parser.add_argument("--reference", action="store_true", help="the pure-Python reference model, not the kernels")
     args = parser.parse_args()
-    print(f"Python {sys.version.split()[0]}, custom model (RK4, one 4 ms sub-step)")
-    model = SmallHelicopter()
+    if args.reference:
+        from plant.dynamics.heli_reference import ReferenceHelicopter
+
+        model: SmallHelicopter = ReferenceHelicopter()  # type: ignore[assignment]
+    else:
+        model = SmallHelicopter()
+    kind = "pure-Python reference" if args.reference else "numba kernels"
+    print(f"Python {sys.version.split()[0]}, custom model (RK4, one 4 ms sub-step), {kind}")
     trim, start = hover_trim()
     for k in range(200):  # warm up
         model.step(start, wiggle(trim, k), DT_S)
