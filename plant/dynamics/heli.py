@@ -115,9 +115,8 @@ class SmallHelicopter:
                 u.longitudinal_cyclic, u.tail_pitch, u.collective, dt_s, n_sub, wind_ned_m_s,
             )  # fmt: skip
         except TypeError:  # not tuples of numbers (lists, arrays): the same values as float tuples
-            args = _state_args(s)
             out = self._step(
-                self._c, *args[:7], bool(s.on_ground), self.ground_z_ned_m, *_control_args(u), float(dt_s), n_sub,
+                self._c, *_state_args(s), bool(s.on_ground), self.ground_z_ned_m, *_control_args(u), float(dt_s), n_sub,
                 _floats(wind_ned_m_s, 3),
             )  # fmt: skip
         return RotorcraftState(*out)
