@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from fcc.estimation.kernels import attitude_step
+
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
@@ -92,6 +94,8 @@ class AttitudeFilter:
         self.initialized = False
         self.last_rates_rad_s: Vec3 = (0.0, 0.0, 0.0)
         self._boost_left_s = 0.0
+        self._kernel_gains_of: AttitudeGains | None = None
+        self._kernel_gains = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def initialize(self, accel_frd: Vec3, mag_frd: Vec3) -> None:
         self.q = quat_from_accel_mag(accel_frd, mag_frd, self.declination_rad)
@@ -140,66 +144,24 @@ class AttitudeFilter:
         there is no independent acceleration: a rotorcraft's accelerometer then reads "level" at any tilt).
         """
         g = self.gains
-        q = self.q
-        ex = ey = ez = 0.0
         boost = 1.0
         if self._boost_left_s > 0.0:
             self._boost_left_s -= dt_s
             boost = g.boost_factor
-        # Accelerometer: measured specific force against the predicted one, both normalized, in body axes.
-        ax, ay, az = accel_frd
-        a_norm = math.sqrt(ax * ax + ay * ay + az * az)
-        if a_norm > 1e-3:
-            an, ae, ad = accel_ned_m_s2
-            px, py, pz = quat_rotate_inverse(q, (an, ae, ad - GRAVITY_M_S2))
-            p_norm = math.sqrt(px * px + py * py + pz * pz)
-            # Trust the accelerometer less the harder the vehicle manoeuvres: the acceleration it is told about
-            # comes from GPS, late and smoothed, so in a hard turn the difference is mostly that lag.
-            a_own = max(math.sqrt(an * an + ae * ae + ad * ad), manoeuvre_m_s2)
-            trust = max(0.0, 1.0 - abs(a_norm - p_norm) / g.accel_trust_band_m_s2)
-            trust *= max(0.0, 1.0 - a_own / g.manoeuvre_band_m_s2)
-            if p_norm > 1e-3 and trust > 0.0:
-                mx_, my_, mz_ = ax / a_norm, ay / a_norm, az / a_norm
-                px, py, pz = px / p_norm, py / p_norm, pz / p_norm
-                k = g.accel_kp_rad_s * trust * boost * accel_weight
-                # measured x predicted: the rotation that brings the prediction onto the measurement
-                ex += k * (my_ * pz - mz_ * py)
-                ey += k * (mz_ * px - mx_ * pz)
-                ez += k * (mx_ * py - my_ * px)
-        # Magnetometer: heading error in the level frame, applied about the NED down axis only.
-        if mag_frd is not None:
-            mn, me, _ = quat_rotate(q, mag_frd)
-            if mn * mn + me * me > 1e-8:
-                heading_err = -math.atan2(me, mn) + self.declination_rad  # field should point to magnetic north
-                dn = g.mag_kp_rad_s * boost * heading_err
-                bx, by, bz = quat_rotate_inverse(q, (0.0, 0.0, dn))
-                ex += bx
-                ey += by
-                ez += bz
-        # Bias integrates the correction (limited), rates are corrected.
-        bx, by, bz = self.gyro_bias_rad_s
-        lim = g.max_bias_rad_s
-        ki = g.bias_ki_rad_s2 * boost  # ex..ez already carry one boost: the integral gets boost squared
-        bx = min(max(bx - ki * ex * dt_s, -lim), lim)
-        by = min(max(by - ki * ey * dt_s, -lim), lim)
-        bz = min(max(bz - ki * ez * dt_s, -lim), lim)
-        self.gyro_bias_rad_s = (bx, by, bz)
-        wx = gyro_frd[0] - bx
-        wy = gyro_frd[1] - by
-        wz = gyro_frd[2] - bz
-        self.last_rates_rad_s = (wx, wy, wz)
-        wx += ex
-        wy += ey
-        wz += ez
-        # q_dot = 0.5 q (x) (0, w)
-        w0, x0, y0, z0 = q
-        h = 0.5 * dt_s
-        w1 = w0 + h * (-x0 * wx - y0 * wy - z0 * wz)
-        x1 = x0 + h * (w0 * wx + y0 * wz - z0 * wy)
-        y1 = y0 + h * (w0 * wy - x0 * wz + z0 * wx)
-        z1 = z0 + h * (w0 * wz + x0 * wy - y0 * wx)
-        n = 1.0 / math.sqrt(w1 * w1 + x1 * x1 + y1 * y1 + z1 * z1)
-        if w1 < 0.0:
-            n = -n  # keep the scalar part positive: one sign for one attitude
-        self.q = (w1 * n, x1 * n, y1 * n, z1 * n)
+        self.q, self.gyro_bias_rad_s, self.last_rates_rad_s = attitude_step(
+            self.q, self.gyro_bias_rad_s, gyro_frd, accel_frd, mag_frd if mag_frd is not None else (0.0, 0.0, 0.0),
+            mag_frd is not None, dt_s, accel_ned_m_s2, manoeuvre_m_s2, accel_weight, boost, self.kernel_gains,
+            self.declination_rad,
+        )  # fmt: skip
         return self.q
+
+    @property
+    def kernel_gains(self) -> tuple[float, float, float, float, float, float]:
+        """The gains as ``kernels.attitude_step`` takes them (kept with ``gains``, which a GCS may retune)."""
+        g = self.gains
+        if self._kernel_gains_of is not g:
+            self._kernel_gains_of = g
+            self._kernel_gains = (float(g.accel_kp_rad_s), float(g.mag_kp_rad_s), float(g.bias_ki_rad_s2),
+                                  float(g.max_bias_rad_s), float(g.accel_trust_band_m_s2),
+                                  float(g.manoeuvre_band_m_s2))  # fmt: skip
+        return self._kernel_gains

@@ -14,17 +14,17 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fcc.estimation.attitude import AttitudeFilter, AttitudeGains, quat_rotate, quat_rotate_inverse
+from fcc.estimation.attitude import AttitudeFilter, AttitudeGains
 from fcc.estimation.inertial_nav import GRAVITY_M_S2, GpsInnovation, InertialNav, InertialNavGains
 from fcc.estimation.innovation import (
     DivergenceMonitor,
     FailTimer,
     InnovationGates,
     Trust,
-    angle_between_rad,
     grown_variance,
     innovation_test_ratio,
 )
+from fcc.estimation.kernels import imu_step
 from fcc.nav_state import NavState
 from hil_bridge.contract import FIELD_ABS_PRESSURE, FIELD_ACCEL, FIELD_GYRO, FIELD_MAG, GpsFix, SensorSample
 from hil_bridge.geo import GeoPoint, LocalFrame
@@ -154,17 +154,7 @@ class Estimator:
             dt = 0.0
         gps_ok = self.gps_ok(sample.time_usec)  # once a sample: only a fix (on_gps) changes it
         if dt > 0.0:
-            gps_accel = self._gps_accel_ned_m_s2 if gps_ok else (0.0, 0.0, 0.0)
-            an, ae, _ = self.nav.accel_ned_m_s2
-            # GPS lost after it was had (in flight, typically): roll and pitch from the gyro, the accelerometer's
-            # say cut to GPS_LOST_ACCEL_WEIGHT, for it cannot tell a tilt held to brake from level.
-            weight = GPS_LOST_ACCEL_WEIGHT if self.nav.horizontal_initialized and not gps_ok else 1.0
-            self.attitude.update(
-                sample.gyro_frd_rad_s, sample.accel_frd_m_s2, sample.mag_frd_gauss if has_mag else None, dt,
-                gps_accel, math.hypot(an, ae), weight,
-            )  # fmt: skip
-            self.nav.predict(sample.time_usec, quat_rotate(self.attitude.q, sample.accel_frd_m_s2), dt)
-            self._check_tilt(sample, gps_ok)
+            self._imu_step(sample, has_mag, dt, gps_ok)
         if sample.fields_updated & FIELD_ABS_PRESSURE:
             self._fuse_baro(sample.pressure_alt_m, sample.time_usec, min(dt, MAX_DT_S))
         self.divergence.tick(sample.time_usec)
@@ -267,15 +257,35 @@ class Estimator:
             return False
         return True
 
-    def _check_tilt(self, sample: SensorSample, gps_ok: bool) -> None:
-        """The measured specific force against the one GPS acceleration predicts through the attitude."""
-        if not (gps_ok and self.nav.horizontal_initialized and self._last_gps_velocity):
-            return
+    def _imu_step(self, sample: SensorSample, has_mag: bool, dt: float, gps_ok: bool) -> None:
+        """Attitude, inertial navigation and the tilt check for one sample: the maths in one compiled call
+        (``kernels.imu_step``: ``AttitudeFilter.update``, ``InertialNav.predict`` and ``_check_tilt``'s angle)."""
+        att, nav = self.attitude, self.nav
+        boost = 1.0
+        if att._boost_left_s > 0.0:
+            att._boost_left_s -= dt
+            boost = float(att.gains.boost_factor)
+        an, ae, _ = nav.accel_ned_m_s2
+        # GPS lost after it was had (in flight, typically): roll and pitch from the gyro, the accelerometer's
+        # say cut to GPS_LOST_ACCEL_WEIGHT, for it cannot tell a tilt held to brake from level.
+        weight = GPS_LOST_ACCEL_WEIGHT if nav.horizontal_initialized and not gps_ok else 1.0
+        p, v, b = nav.position_ned_m, nav.velocity_ned_m_s, nav.accel_bias_ned_m_s2
+        accel = sample.accel_frd_m_s2
+        att.q, att.gyro_bias_rad_s, att.last_rates_rad_s, nav.accel_ned_m_s2, p1, v1, tilt_rad = imu_step(
+            att.q, att.gyro_bias_rad_s, sample.gyro_frd_rad_s, accel, sample.mag_frd_gauss, has_mag, dt,
+            self._gps_accel_ned_m_s2, gps_ok, math.hypot(an, ae), weight, boost, att.kernel_gains,
+            float(att.declination_rad), (p[0], p[1], p[2]), (v[0], v[1], v[2]), (b[0], b[1], b[2]),
+        )  # fmt: skip
+        p[0], p[1], p[2] = p1
+        v[0], v[1], v[2] = v1
+        nav.record(sample.time_usec, p1, v1)
+        if gps_ok and nav.horizontal_initialized and self._last_gps_velocity:
+            self._tilt_checked(sample, math.degrees(tilt_rad) > self.config.gates.tilt_gate_deg)
+
+    def _tilt_checked(self, sample: SensorSample, failed: bool) -> None:
         g = self.config.gates
         an, ae, ad = self._gps_accel_ned_m_s2
         predicted_ned = (an, ae, ad - GRAVITY_M_S2)
-        predicted_frd = quat_rotate_inverse(self.attitude.q, predicted_ned)
-        failed = math.degrees(angle_between_rad(sample.accel_frd_m_s2, predicted_frd)) > g.tilt_gate_deg
         if failed:
             self.divergence.counters.tilt_failed += 1
             self.divergence.failed(sample.time_usec)
@@ -310,8 +320,11 @@ class Estimator:
         c.baro_failed += 1
         self.divergence.failed(now_usec)
         if self._baro_fail.update(True, now_usec, g.reset_after_s):
-            vd = self._last_gps_velocity[1][2] if self._last_gps_velocity and self.gps_ok(now_usec) else \
-                self.nav.velocity_ned_m_s[2]
+            vd = (
+                self._last_gps_velocity[1][2]
+                if self._last_gps_velocity and self.gps_ok(now_usec)
+                else self.nav.velocity_ned_m_s[2]
+            )
             self.nav.reset_vertical(down, vd)
             self._baro_fused_usec = now_usec
             self._baro_fail.clear()

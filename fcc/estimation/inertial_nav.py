@@ -90,8 +90,13 @@ class InertialNav:
         for i in range(3):
             p[i] += (v[i] + 0.5 * a[i] * dt_s) * dt_s
             v[i] += a[i] * dt_s
+        self.record(time_usec, (p[0], p[1], p[2]), (v[0], v[1], v[2]))
+
+    def record(self, time_usec: int, position: Vec3, velocity: Vec3) -> None:
+        """The state just predicted into the history of delayed fixes (``predict``; the estimator's compiled step
+        integrates and then calls this)."""
         hist = self._history
-        hist.append((time_usec, (p[0], p[1], p[2]), (v[0], v[1], v[2])))
+        hist.append((time_usec, position, velocity))
         horizon = time_usec - int(self.HISTORY_S * 1e6)
         while hist and hist[0][0] < horizon:
             hist.popleft()
