@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 from fcc.control.gains import DEFAULT_GAINS, HeliGains
+from fcc.control.kernels import INVALID_INPUT, INVALID_OUTPUT, control_step, flat_gains
 from fcc.control.loops import (
     altitude_rate,
     attitude_cyclic,
@@ -67,6 +68,8 @@ class HeliController:
         self.gains = gains
         t = gains.trim
         self._trim_tilt_factor = 1.0 / (math.cos(t.roll_rad) * math.cos(t.pitch_rad))
+        self._kernel_gains_of = gains
+        self._kernel_gains = flat_gains(gains)
         self._trim_out = Actuators(
             clamp(t.lateral_cyclic, -1.0, 1.0), clamp(t.longitudinal_cyclic, -1.0, 1.0),
             clamp(t.tail_pitch, -1.0, 1.0), clamp(t.collective, -1.0, 1.0),
@@ -99,7 +102,45 @@ class HeliController:
         return self._last if self._last is not None else self._trim_out
 
     def update(self, nav: NavState, sp: ControlSetpoint, dt_s: float) -> Actuators:
-        """One control cycle: the actuators for this NavState and setpoint, dt_s after the previous cycle."""
+        """One control cycle: the actuators for this NavState and setpoint, dt_s after the previous cycle.
+
+        The maths is ``kernels.control_step`` (compiled), bit for bit ``update_reference``'s."""
+        pos, vel, down, climb, yaw, rate = (sp.position_ne_m, sp.velocity_ne_m_s, sp.down_m, sp.climb_rate_m_s,
+                                            sp.yaw_rad, sp.yaw_rate_rad_s)  # fmt: skip
+        nan = math.nan
+        hold_ne, hold_down, hold_yaw = self._hold_ne, self._hold_down, self._hold_yaw
+        if self.gains is not self._kernel_gains_of:  # retuned
+            self._kernel_gains_of, self._kernel_gains = self.gains, flat_gains(self.gains)
+        (status, lat, lon, tail, col, integ_n, integ_e, integ_c, integ_y, roll_c, pitch_c, r_c, vd_c, vn_c, ve_c,
+         yaw_est, hold_ne_set, hold_n, hold_e, hold_down_set, hold_d, hold_yaw_set, hold_y) = control_step(
+            self._kernel_gains, nav.attitude_q, nav.position_ned_m, nav.velocity_ned_m_s, nav.body_rates_frd_rad_s,
+            float(dt_s), bool(nav.on_ground),
+            nan if pos is None else float(pos[0]), nan if pos is None else float(pos[1]),
+            nan if vel is None else float(vel[0]), nan if vel is None else float(vel[1]),
+            nan if down is None else float(down), nan if climb is None else float(climb),
+            nan if yaw is None else float(yaw), nan if rate is None else float(rate),
+            self._integ_n, self._integ_e, self._integ_yaw, self._integ_col,
+            hold_ne is not None, 0.0 if hold_ne is None else hold_ne[0], 0.0 if hold_ne is None else hold_ne[1],
+            hold_down is not None, 0.0 if hold_down is None else hold_down,
+            hold_yaw is not None, 0.0 if hold_yaw is None else hold_yaw,
+        )  # fmt: skip
+        if status == INVALID_INPUT:
+            return self._safe()
+        # A held target is kept as the very object it was (the reference keeps it so: no new tuple a cycle)
+        self._hold_ne = None if not hold_ne_set else hold_ne if hold_ne is not None else (hold_n, hold_e)
+        self._hold_down = hold_d if hold_down_set else None
+        self._hold_yaw = hold_y if hold_yaw_set else None
+        if status == INVALID_OUTPUT:
+            return self._safe()
+        self._integ_n, self._integ_e, self._integ_col, self._integ_yaw = integ_n, integ_e, integ_c, integ_y
+        self._cmds = (roll_c, pitch_c, r_c, vd_c, (vn_c, ve_c), yaw_est)
+        out = Actuators(lat, lon, tail, col)
+        self._last = out
+        return out
+
+    def update_reference(self, nav: NavState, sp: ControlSetpoint, dt_s: float) -> Actuators:
+        """``update`` in plain Python over ``fcc.control.loops``: the reference the compiled kernel is tested
+        against (tests/fcc/test_kernels.py)."""
         g = self.gains
         qw, qx, qy, qz = nav.attitude_q
         pn, pe, pd = nav.position_ned_m

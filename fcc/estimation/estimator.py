@@ -259,7 +259,7 @@ class Estimator:
 
     def _imu_step(self, sample: SensorSample, has_mag: bool, dt: float, gps_ok: bool) -> None:
         """Attitude, inertial navigation and the tilt check for one sample: the maths in one compiled call
-        (``kernels.imu_step``: ``AttitudeFilter.update``, ``InertialNav.predict`` and ``_check_tilt``'s angle)."""
+        (``kernels.imu_step``: ``AttitudeFilter.update``, ``InertialNav.predict`` and the tilt check's angle)."""
         att, nav = self.attitude, self.nav
         boost = 1.0
         if att._boost_left_s > 0.0:

@@ -7,6 +7,7 @@ estimator and the controller run a few hundred chained samples twice, once with 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 import struct
@@ -38,6 +39,8 @@ def bits(x: object) -> object:
         return "nan" if math.isnan(x) else struct.pack("<d", x)
     if isinstance(x, tuple | list):
         return tuple(bits(v) for v in x)
+    if dataclasses.is_dataclass(x):
+        return (type(x).__name__, *(bits(getattr(x, f.name)) for f in dataclasses.fields(x)))
     return x
 
 
@@ -174,3 +177,90 @@ def test_chained_estimator_samples_equal_the_python_kernels(seed: int, request: 
     request.getfixturevalue("python_kernels")
     assert estimator_mod.imu_step is ek.imu_step and not isinstance(ek.imu_step, CPUDispatcher)
     assert same(run_estimator(inputs), compiled)
+
+
+def test_remainder_is_cpythons() -> None:
+    rng = random.Random(7)
+    values = [*SPECIALS, math.pi, -math.pi, 3 * math.pi, -5 * math.pi, 2 * math.pi, 1.0, -1.0]
+    values += [rng.uniform(-100.0, 100.0) for _ in range(300)] + [rng.uniform(-1e18, 1e18) for _ in range(50)]
+    for x in values:
+        for y in (math.tau, 2.0, -3.0, 0.5, math.inf, math.nan, 0.0, *values[:12]):
+            try:
+                want = math.remainder(x, y)
+            except ValueError:  # CPython raises where the C code it wraps answers NaN (x infinite, or y zero)
+                want = math.nan
+            assert same(ck.remainder(x, y), want), (x, y)
+            assert same(ck.remainder.py_func(x, y), want), (x, y)
+
+
+def random_setpoint(rng: random.Random) -> ControlSetpoint:
+    def maybe(scale: float) -> float | None:
+        r = rng.random()
+        return None if r < 0.3 else rand_float(rng, scale)
+
+    def pair(scale: float) -> tuple[float, float] | None:
+        return None if rng.random() < 0.3 else (rand_float(rng, scale), rand_float(rng, scale))
+
+    return ControlSetpoint(pair(50.0), pair(8.0), maybe(20.0), maybe(3.0), maybe(4.0), maybe(1.5))
+
+
+def random_nav(rng: random.Random, t: int) -> NavState:
+    q = unit_quat(rng) if rng.random() < 0.9 else vec(rng, 2.0, 4)
+    return NavState(t, vec(rng, 50.0), vec(rng, 8.0), q, vec(rng, 2.0), rng.random() < 0.2)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_control_step_equals_its_python(seed: int) -> None:
+    rng = random.Random(seed)
+    gains = ck.flat_gains(HeliController().gains)
+    for k in range(400):
+        nav = random_nav(rng, k)
+        args = (gains, nav.attitude_q, nav.position_ned_m, nav.velocity_ned_m_s, nav.body_rates_frd_rad_s,
+                rng.choice((0.004, 0.0, -0.004, 0.5, math.nan)), nav.on_ground,
+                *vec(rng, 50.0, 2), *vec(rng, 8.0, 2), *vec(rng, 20.0, 4), *vec(rng, 0.3, 4),
+                rng.random() < 0.5, *vec(rng, 50.0, 2), rng.random() < 0.5, rand_float(rng, 20.0),
+                rng.random() < 0.5, rand_float(rng, 4.0))  # fmt: skip
+        assert same(ck.control_step(*args), ck.control_step.py_func(*args)), args
+
+
+def controller_trace(ctl: HeliController, update: Callable[..., object], steps: list[tuple]) -> list[object]:
+    trace: list[object] = []
+    for nav, sp, dt in steps:
+        out = update(ctl, nav, sp, dt)
+        trace.append((out, ctl._cmds, ctl._integ_n, ctl._integ_e, ctl._integ_col, ctl._integ_yaw, ctl._hold_ne,
+                      ctl._hold_down, ctl._hold_yaw, ctl.invalid_inputs))  # fmt: skip
+    return trace
+
+
+def chained_control_inputs(seed: int, n: int = 600) -> list[tuple]:
+    """A vehicle flying about (a slow random walk of its state) under setpoints that change kind now and then,
+    with the odd garbage input: integrators, held targets and saturations carried from cycle to cycle."""
+    rng = random.Random(seed)
+    roll = pitch = yaw = 0.0
+    p, v = [0.0, 0.0, -5.0], [0.0, 0.0, 0.0]
+    sp = random_setpoint(rng)
+    steps = []
+    for k in range(n):
+        roll += rng.gauss(0.0, 0.01)
+        pitch += rng.gauss(0.0, 0.01)
+        yaw += rng.gauss(0.0, 0.02)
+        for i in range(3):
+            v[i] += rng.gauss(0.0, 0.05)
+            p[i] += v[i] * 0.004
+        nav = NavState(k * 4000, tuple(p), tuple(v), quat_of(roll, pitch, yaw), vec(rng, 0.3), k < 50)  # type: ignore[arg-type]
+        if rng.random() < 0.02:
+            nav = random_nav(rng, k * 4000)  # garbage now and then
+        if rng.random() < 0.03:
+            sp = random_setpoint(rng)
+        steps.append((nav, sp, rng.choice((0.004, 0.004, 0.004, 0.0, 0.2))))
+    return steps
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_chained_controller_equals_the_reference(seed: int, request: pytest.FixtureRequest) -> None:
+    steps = chained_control_inputs(seed)
+    compiled = controller_trace(HeliController(), HeliController.update, steps)
+    assert same(compiled, controller_trace(HeliController(), HeliController.update_reference, steps))
+    request.getfixturevalue("python_kernels")
+    assert not isinstance(controller_mod.control_step, CPUDispatcher)
+    assert same(controller_trace(HeliController(), HeliController.update, steps), compiled)
