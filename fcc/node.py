@@ -20,7 +20,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import common as mavlink
 
 from fcc.commander import Severity
-from fcc.core import FlightComputer
+from fcc.core import FlightComputer, warm_up_kernels
 from fcc.fcc_params import make_registry
 from fcc.gcs_link.server import COMPONENT_ID, GcsServer
 from fcc.gcs_link.signing import LinkSigning, SigningKeyError
@@ -185,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     if not 1 <= args.sysid <= 250:
         print(f"ruav-fcc: --sysid {args.sysid}: must be 1..250", file=sys.stderr)
         return 2
+    warm_up_kernels()  # before the HIL line is opened: a compile must not stall a control cycle
     registry = make_registry()
     if args.params is not None and args.params.exists():
         try:
