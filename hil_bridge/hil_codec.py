@@ -15,6 +15,7 @@ hands everything else to pymavlink's parser (``hil_bridge/endpoint.py``).
 from __future__ import annotations
 
 import binascii
+import dataclasses
 import struct
 from collections.abc import Callable
 from typing import NamedTuple
@@ -88,12 +89,34 @@ def encode_actuator(c: ActuatorCommand, seq: int, sysid: int, compid: int) -> by
     return frame(_ACTUATOR.id, _ACTUATOR.crc_extra, payload, seq, sysid, compid)
 
 
+# SensorSample built field by field through its slots: a frozen dataclass's __init__ sets each field with
+# object.__setattr__, half the cost of a decode at 250 Hz a vehicle. The value is the same (tests compare it with
+# SensorSample.from_message's); the order of the fields is checked here.
+assert [f.name for f in dataclasses.fields(SensorSample)] == [
+    "time_usec", "accel_frd_m_s2", "gyro_frd_rad_s", "mag_frd_gauss", "abs_pressure_hpa", "pressure_alt_m",
+    "temperature_degc", "diff_pressure_hpa", "fields_updated", "reset", "sensor_id",
+] and SensorSample.__slots__ == tuple(f.name for f in dataclasses.fields(SensorSample))  # fmt: skip
+_new = object.__new__
+(_set_time, _set_accel, _set_gyro, _set_mag, _set_abs_p, _set_p_alt, _set_temp, _set_diff_p, _set_fields, _set_reset,
+ _set_sensor_id) = (getattr(SensorSample, name).__set__ for name in SensorSample.__slots__)  # fmt: skip
+
+
 def _decode_sensor(payload: bytes) -> SensorSample:
     (t, ax, ay, az, gx, gy, gz, mx, my, mz, abs_p, diff_p, p_alt, temp, flags,
      sensor_id) = _SENSOR.unpacker.unpack(payload)  # fmt: skip
-    # positional, in SensorSample's field order (cheaper than keywords at 250 Hz a vehicle)
-    return SensorSample(t, (ax, ay, az), (gx, gy, gz), (mx, my, mz), abs_p, p_alt, temp, diff_p,
-                        flags & ~FIELD_RESET, bool(flags & FIELD_RESET), sensor_id)  # fmt: skip
+    s = _new(SensorSample)
+    _set_time(s, t)
+    _set_accel(s, (ax, ay, az))
+    _set_gyro(s, (gx, gy, gz))
+    _set_mag(s, (mx, my, mz))
+    _set_abs_p(s, abs_p)
+    _set_p_alt(s, p_alt)
+    _set_temp(s, temp)
+    _set_diff_p(s, diff_p)
+    _set_fields(s, flags & ~FIELD_RESET)
+    _set_reset(s, bool(flags & FIELD_RESET))
+    _set_sensor_id(s, sensor_id)
+    return s
 
 
 def _decode_actuator(payload: bytes) -> ActuatorCommand:
@@ -101,10 +124,10 @@ def _decode_actuator(payload: bytes) -> ActuatorCommand:
     return ActuatorCommand(t, c0, c1, c2, c3, bool(mode & MODE_FLAG_ARMED), bool(flags & ACTUATOR_FLAG_LOCKSTEP))
 
 
-# msg id -> (CRC extra, full payload size, decoder)
-FAST_DECODERS: dict[int, tuple[int, int, Callable[[bytes], SensorSample | ActuatorCommand]]] = {
-    _SENSOR.id: (_SENSOR.crc_extra, _SENSOR_SIZE, _decode_sensor),
-    _ACTUATOR.id: (_ACTUATOR.crc_extra, _ACTUATOR_SIZE, _decode_actuator),
+# msg id -> (CRC extra as one byte, full payload size, decoder)
+FAST_DECODERS: dict[int, tuple[bytes, int, Callable[[bytes], SensorSample | ActuatorCommand]]] = {
+    _SENSOR.id: (bytes((_SENSOR.crc_extra,)), _SENSOR_SIZE, _decode_sensor),
+    _ACTUATOR.id: (bytes((_ACTUATOR.crc_extra,)), _ACTUATOR_SIZE, _decode_actuator),
 }
 
 
@@ -130,7 +153,7 @@ def decode_frame(buf: bytes | bytearray, start: int) -> FastFrame | None:
     if end + 2 > len(buf):
         return None
     crc_extra, size, decode = fast
-    if x25_crc(buf[start + 1:end] + bytes((crc_extra,))) != buf[end] | buf[end + 1] << 8:
+    if x25_crc(buf[start + 1:end] + crc_extra) != buf[end] | buf[end + 1] << 8:
         return None
     payload = buf[start + HEADER_LEN:end]
     if plen != size:  # MAVLink 2 trimmed its trailing zeros (or a longer payload: only the known fields count)
