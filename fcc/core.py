@@ -7,12 +7,8 @@ process; ``fcc.node`` is the thin module that connects it to the HIL line and to
 
 from __future__ import annotations
 
-import fcntl
 import math
-import os
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 from fcc.avoidance import (
     KNOWN,
@@ -27,11 +23,9 @@ from fcc.avoidance import (
 )
 from fcc.commander import Commander, CommanderParams, CommandResult, FlightMode
 from fcc.control.controller import HeliController
-from fcc.control.kernels import control_step
 from fcc.control.setpoint import Actuators, ControlSetpoint, carried
 from fcc.estimation import Estimator
 from fcc.estimation.innovation import Trust
-from fcc.estimation.kernels import imu_step
 from fcc.fcc_params import avoider_params, commander_params, estimator_config, make_registry
 from fcc.mission import MissionItem
 from fcc.nav_state import NavState
@@ -283,36 +277,10 @@ class FlightComputer:
         return self.commander.mode
 
 
-def warm_up_kernels() -> None:
-    """Compile the estimator's and the controller's numba kernels, or load them from numba's cache, now: an FCC
-    process calls this before it opens its HIL line, so the first call of each is not paid in a control cycle (the
-    controller's first one comes at arming, in flight time; a compile takes seconds).
-
-    With an empty cache, 16 FCCs started at once would each compile the same kernels (a few CPU seconds each; two
-    minutes on a loaded two-core machine): one compiles under a file lock, and the others, waiting on the lock,
-    then load what it saved (docs/fcc.md, "Compiled kernels"). A warm cache needs no lock."""
-    if all(_in_cache(k) for k in (imu_step, control_step)):
-        _run_kernels()
-        return
-    with open(Path(tempfile.gettempdir()) / "ruav-fcc-kernels.lock", "a") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        try:
-            _run_kernels()
-        finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
-
-
-def _in_cache(kernel: object) -> bool:
-    """Whether numba's cache has an index for the kernel (numba's own layout; False when that is not known)."""
-    try:
-        return os.path.exists(kernel._cache._cache_file._index_path)  # type: ignore[attr-defined]
-    except AttributeError:
-        return False
-
-
-def _run_kernels() -> None:
-    """Each kernel called once through the real code paths, so with the argument types the cycles pass (another
-    type would compile again)."""
+def exercise_kernels() -> None:
+    """The estimator's and the controller's numba kernels called once each, through the real code paths, so with
+    the argument types the cycles pass (another type would compile again): they are compiled, or loaded from
+    numba's cache, now (``fcc.node.warm_up_kernels``)."""
     est = Estimator()
     for k in range(2):  # the second sample is the first with a time step: the kernel's call
         est.on_sensor(SensorSample(k * 4000, (0.0, 0.0, -9.80665), (0.0, 0.0, 0.0), (0.2, 0.0, 0.4), 1013.25, 0.0,

@@ -9,9 +9,12 @@ served commands, parameters and the mission protocol. SIGINT/SIGTERM stop it wit
 from __future__ import annotations
 
 import argparse
+import fcntl
+import os
 import select
 import signal
 import sys
+import tempfile
 import time
 from collections import deque
 from collections.abc import Callable
@@ -20,7 +23,9 @@ from pathlib import Path
 from pymavlink.dialects.v20 import common as mavlink
 
 from fcc.commander import Severity
-from fcc.core import FlightComputer, warm_up_kernels
+from fcc.control.kernels import control_step
+from fcc.core import FlightComputer, exercise_kernels
+from fcc.estimation.kernels import imu_step
 from fcc.fcc_params import make_registry
 from fcc.gcs_link.server import COMPONENT_ID, GcsServer
 from fcc.gcs_link.signing import LinkSigning, SigningKeyError
@@ -159,6 +164,33 @@ class FccNode:
             f"{self.sensor_late} skipped {fc.clock.skipped}; cpu {cpu:.2f} s, "
             f"since armed {flight:.2f} s"
         )
+
+
+def warm_up_kernels() -> None:
+    """Compile the estimator's and the controller's numba kernels, or load them from numba's cache, now: before the
+    HIL line is opened, so the first call of each is not paid in a control cycle (the controller's first one comes
+    at arming, in flight time; a compile takes seconds).
+
+    With an empty cache, 16 FCCs started at once would each compile the same kernels (a few CPU seconds each; two
+    minutes on a loaded two-core machine): one compiles under a file lock, and the others, waiting on the lock,
+    then load what it saved (docs/fcc.md, "Compiled kernels"). A warm cache needs no lock."""
+    if all(_in_cache(k) for k in (imu_step, control_step)):
+        exercise_kernels()
+        return
+    with open(Path(tempfile.gettempdir()) / "ruav-fcc-kernels.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            exercise_kernels()
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _in_cache(kernel: object) -> bool:
+    """Whether numba's cache has an index for the kernel (numba's own layout; False when that is not known)."""
+    try:
+        return os.path.exists(kernel._cache._cache_file._index_path)  # type: ignore[attr-defined]
+    except AttributeError:
+        return False
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:

@@ -15,7 +15,6 @@ hands everything else to pymavlink's parser (``hil_bridge/endpoint.py``).
 from __future__ import annotations
 
 import binascii
-import dataclasses
 import struct
 from collections.abc import Callable
 from typing import NamedTuple
@@ -30,6 +29,7 @@ from hil_bridge.contract import (
     SensorSample,
     _f32,
 )
+from hil_bridge.runtime import slots_constructor
 
 MAGIC_V2 = 0xFD
 HEADER_LEN = 10  # magic, len, incompat, compat, seq, sysid, compid, msgid (3 bytes)
@@ -89,39 +89,22 @@ def encode_actuator(c: ActuatorCommand, seq: int, sysid: int, compid: int) -> by
     return frame(_ACTUATOR.id, _ACTUATOR.crc_extra, payload, seq, sysid, compid)
 
 
-# SensorSample built field by field through its slots: a frozen dataclass's __init__ sets each field with
-# object.__setattr__, half the cost of a decode at 250 Hz a vehicle. The value is the same (tests compare it with
-# SensorSample.from_message's); the order of the fields is checked here.
-assert [f.name for f in dataclasses.fields(SensorSample)] == [
-    "time_usec", "accel_frd_m_s2", "gyro_frd_rad_s", "mag_frd_gauss", "abs_pressure_hpa", "pressure_alt_m",
-    "temperature_degc", "diff_pressure_hpa", "fields_updated", "reset", "sensor_id",
-] and SensorSample.__slots__ == tuple(f.name for f in dataclasses.fields(SensorSample))  # fmt: skip
-_new = object.__new__
-(_set_time, _set_accel, _set_gyro, _set_mag, _set_abs_p, _set_p_alt, _set_temp, _set_diff_p, _set_fields, _set_reset,
- _set_sensor_id) = (getattr(SensorSample, name).__set__ for name in SensorSample.__slots__)  # fmt: skip
+# Built through their slots (hil_bridge.runtime.slots_constructor): a frozen dataclass's __init__ was half the cost
+# of a decode at 250 Hz a vehicle. The values are the same (tests compare them with from_message's).
+_new_sensor = slots_constructor(SensorSample)
+_new_actuator = slots_constructor(ActuatorCommand)
 
 
 def _decode_sensor(payload: bytes) -> SensorSample:
     (t, ax, ay, az, gx, gy, gz, mx, my, mz, abs_p, diff_p, p_alt, temp, flags,
      sensor_id) = _SENSOR.unpacker.unpack(payload)  # fmt: skip
-    s = _new(SensorSample)
-    _set_time(s, t)
-    _set_accel(s, (ax, ay, az))
-    _set_gyro(s, (gx, gy, gz))
-    _set_mag(s, (mx, my, mz))
-    _set_abs_p(s, abs_p)
-    _set_p_alt(s, p_alt)
-    _set_temp(s, temp)
-    _set_diff_p(s, diff_p)
-    _set_fields(s, flags & ~FIELD_RESET)
-    _set_reset(s, bool(flags & FIELD_RESET))
-    _set_sensor_id(s, sensor_id)
-    return s
+    return _new_sensor(t, (ax, ay, az), (gx, gy, gz), (mx, my, mz), abs_p, p_alt, temp, diff_p, flags & ~FIELD_RESET,
+                       bool(flags & FIELD_RESET), sensor_id)  # fmt: skip
 
 
 def _decode_actuator(payload: bytes) -> ActuatorCommand:
     t, flags, c0, c1, c2, c3, *_, mode = _ACTUATOR.unpacker.unpack(payload)
-    return ActuatorCommand(t, c0, c1, c2, c3, bool(mode & MODE_FLAG_ARMED), bool(flags & ACTUATOR_FLAG_LOCKSTEP))
+    return _new_actuator(t, c0, c1, c2, c3, bool(mode & MODE_FLAG_ARMED), bool(flags & ACTUATOR_FLAG_LOCKSTEP))
 
 
 # msg id -> (CRC extra as one byte, full payload size, decoder)
