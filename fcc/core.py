@@ -32,6 +32,7 @@ from fcc.nav_state import NavState
 from fcc.params import ParamRegistry
 from hil_bridge.contract import ActuatorCommand, GpsFix, HilValue, ObstacleScan, SensorSample, TrafficReport
 from hil_bridge.lockstep import HilClock
+from hil_bridge.runtime import slots_constructor
 
 # Minimum collective, everything else centred: what a disarmed (or idling) helicopter's rotor is given.
 IDLE = Actuators(0.0, 0.0, 0.0, -1.0)
@@ -41,6 +42,7 @@ CLOCK_RESYNC_SAMPLES = 250  # 1 s at 250 Hz
 # slower than their rate loops); estimation and the control loops on every sample. They were half the FCC's
 # cycle at 250 Hz (docs/scale.md).
 GUIDANCE_PERIOD_USEC = 20_000
+_new_command = slots_constructor(ActuatorCommand)  # ActuatorCommand(...) in field order, cheaper (per cycle)
 
 
 @dataclass(frozen=True, slots=True)
@@ -252,15 +254,8 @@ class FlightComputer:
         return True
 
     def _answer(self, time_usec: int, out: Actuators) -> ActuatorCommand:
-        return ActuatorCommand(
-            time_usec=time_usec,
-            lateral_cyclic=out.lateral_cyclic,
-            longitudinal_cyclic=out.longitudinal_cyclic,
-            tail_pitch=out.tail_pitch,
-            collective=out.collective,
-            armed=self.commander.armed,
-            lockstep=True,
-        )
+        return _new_command(time_usec, out.lateral_cyclic, out.longitudinal_cyclic, out.tail_pitch, out.collective,
+                            self.commander.armed, True)  # fmt: skip
 
     def set_fence(self, items: tuple[MissionItem, ...]) -> None:
         self.fence_items = items

@@ -31,8 +31,10 @@ from fcc.control.loops import (
 )
 from fcc.control.setpoint import Actuators, ControlSetpoint
 from fcc.nav_state import NavState
+from hil_bridge.runtime import slots_constructor
 
 MAX_DT_S = 0.1  # a longer gap is a pause, not a step: integrate at most this much
+_new_actuators = slots_constructor(Actuators)  # Actuators(...) without the frozen __init__'s cost (per cycle)
 _MAX_TILT_FACTOR = 2.0  # 1 / cos(60 deg): beyond, tilt compensation would only add to the upset
 
 
@@ -134,7 +136,7 @@ class HeliController:
             return self._safe()
         self._integ_n, self._integ_e, self._integ_col, self._integ_yaw = integ_n, integ_e, integ_c, integ_y
         self._cmds = (roll_c, pitch_c, r_c, vd_c, (vn_c, ve_c), yaw_est)
-        out = Actuators(lat, lon, tail, col)
+        out = _new_actuators(lat, lon, tail, col)
         self._last = out
         return out
 

@@ -28,6 +28,7 @@ from fcc.estimation.kernels import imu_step
 from fcc.nav_state import NavState
 from hil_bridge.contract import FIELD_ABS_PRESSURE, FIELD_ACCEL, FIELD_GYRO, FIELD_MAG, GpsFix, SensorSample
 from hil_bridge.geo import GeoPoint, LocalFrame
+from hil_bridge.runtime import slots_constructor
 
 # What the sensors can physically report (a ±16 g accelerometer, a ±2000 deg/s gyro, the Earth's field with
 # margin, the atmosphere from sea level to far above a helicopter's ceiling): beyond it a value is garbage.
@@ -43,6 +44,7 @@ MAX_DT_S = 0.1  # corrections are applied over at most this much (a longer gap w
 MAX_GAP_S = 1.0
 GPS_LOST_ACCEL_WEIGHT = 0.1  # the accelerometer's share in roll and pitch while GPS is lost (a 10 s time constant)
 LANDED_MAX_HEIGHT_M = 0.7  # above the start height: higher than this the vehicle is flying, however still
+_new_nav_state = slots_constructor(NavState)  # NavState(...) positionally, without the frozen __init__'s cost
 
 
 @dataclass(frozen=True, slots=True)
@@ -158,15 +160,10 @@ class Estimator:
         if sample.fields_updated & FIELD_ABS_PRESSURE:
             self._fuse_baro(sample.pressure_alt_m, sample.time_usec, min(dt, MAX_DT_S))
         self.divergence.tick(sample.time_usec)
-        state = NavState(
-            time_usec=sample.time_usec,
-            position_ned_m=tuple(self.nav.position_ned_m),  # type: ignore[arg-type]
-            velocity_ned_m_s=tuple(self.nav.velocity_ned_m_s),  # type: ignore[arg-type]
-            attitude_q=self.attitude.q,
-            body_rates_frd_rad_s=self.attitude.last_rates_rad_s,
-            on_ground=self._landed(sample.time_usec),
-            position_valid=self.nav.horizontal_initialized and gps_ok,
-        )
+        p, v = self.nav.position_ned_m, self.nav.velocity_ned_m_s
+        state = _new_nav_state(sample.time_usec, (p[0], p[1], p[2]), (v[0], v[1], v[2]), self.attitude.q,
+                               self.attitude.last_rates_rad_s, self._landed(sample.time_usec),
+                               self.nav.horizontal_initialized and gps_ok)  # fmt: skip
         self.state = state
         return state
 
