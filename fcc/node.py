@@ -111,7 +111,10 @@ class FccNode:
     def _hil_messages(self, now: float) -> None:
         fc = self.fc
         values = self.hil.poll_values()
-        pending = sum(isinstance(v, SensorSample) for v in values)
+        pending = 0
+        for value in values:  # a loop, not sum() over a generator: this runs every sample
+            if isinstance(value, SensorSample):
+                pending += 1
         for value in values:
             if isinstance(value, SensorSample):
                 pending -= 1

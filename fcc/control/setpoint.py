@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hil_bridge.runtime import slots_constructor
+
 NE = tuple[float, float]
 
 
@@ -31,6 +33,7 @@ class ControlSetpoint:
 
 
 HOLD = ControlSetpoint()  # hold position, height and heading where they are
+_new_setpoint = slots_constructor(ControlSetpoint)  # ControlSetpoint(...) without the frozen __init__'s cost
 
 
 def carried(sp: ControlSetpoint, elapsed_s: float) -> ControlSetpoint:
@@ -50,7 +53,7 @@ def carried(sp: ControlSetpoint, elapsed_s: float) -> ControlSetpoint:
         down, moved = down - climb * elapsed_s, True  # climb is + up, down is + down
     if yaw is not None and yaw_rate is not None and math.isfinite(yaw_rate):
         yaw, moved = math.remainder(yaw + yaw_rate * elapsed_s, math.tau), True
-    return ControlSetpoint(pos, vel, down, climb, yaw, yaw_rate) if moved else sp
+    return _new_setpoint(pos, vel, down, climb, yaw, yaw_rate) if moved else sp
 
 
 @dataclass(frozen=True, slots=True)

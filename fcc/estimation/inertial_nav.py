@@ -142,4 +142,4 @@ class InertialNav:
 
     def _shift_history(self, dn: float, de: float) -> None:
         # The correction applies to the past positions too, or the next fix would be compared with stale ones.
-        self._history = deque((t, (pos[0] + dn, pos[1] + de, pos[2]), vel) for t, pos, vel in self._history)
+        self._history = deque([(t, (pos[0] + dn, pos[1] + de, pos[2]), vel) for t, pos, vel in self._history])
