@@ -143,17 +143,19 @@ class AttitudeFilter:
         acceleration), which scales the accelerometer's say down; ``accel_weight`` scales it further (without GPS
         there is no independent acceleration: a rotorcraft's accelerometer then reads "level" at any tilt).
         """
-        g = self.gains
-        boost = 1.0
-        if self._boost_left_s > 0.0:
-            self._boost_left_s -= dt_s
-            boost = g.boost_factor
         self.q, self.gyro_bias_rad_s, self.last_rates_rad_s = attitude_step(
             self.q, self.gyro_bias_rad_s, gyro_frd, accel_frd, mag_frd if mag_frd is not None else (0.0, 0.0, 0.0),
-            mag_frd is not None, dt_s, accel_ned_m_s2, manoeuvre_m_s2, accel_weight, boost, self.kernel_gains,
-            self.declination_rad,
+            mag_frd is not None, dt_s, accel_ned_m_s2, manoeuvre_m_s2, accel_weight, self.take_boost(dt_s),
+            self.kernel_gains, float(self.declination_rad),
         )  # fmt: skip
         return self.q
+
+    def take_boost(self, dt_s: float) -> float:
+        """The gain factor of a step of ``dt_s``: ``gains.boost_factor`` while the start-up boost lasts, else 1."""
+        if self._boost_left_s > 0.0:
+            self._boost_left_s -= dt_s
+            return float(self.gains.boost_factor)
+        return 1.0
 
     @property
     def kernel_gains(self) -> tuple[float, float, float, float, float, float]:

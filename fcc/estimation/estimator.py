@@ -258,10 +258,7 @@ class Estimator:
         """Attitude, inertial navigation and the tilt check for one sample: the maths in one compiled call
         (``kernels.imu_step``: ``AttitudeFilter.update``, ``InertialNav.predict`` and the tilt check's angle)."""
         att, nav = self.attitude, self.nav
-        boost = 1.0
-        if att._boost_left_s > 0.0:
-            att._boost_left_s -= dt
-            boost = float(att.gains.boost_factor)
+        boost = att.take_boost(dt)
         an, ae, _ = nav.accel_ned_m_s2
         # GPS lost after it was had (in flight, typically): roll and pitch from the gyro, the accelerometer's
         # say cut to GPS_LOST_ACCEL_WEIGHT, for it cannot tell a tilt held to brake from level.

@@ -78,6 +78,8 @@ def attitude_step(
         an, ae, ad = accel_ned
         px, py, pz = rotate_inverse(q, an, ae, ad - GRAVITY_M_S2)
         p_norm = math.sqrt(px * px + py * py + pz * pz)
+        # Trust the accelerometer less the harder the vehicle manoeuvres: the acceleration it is told about
+        # comes from GPS, late and smoothed, so in a hard turn the difference is mostly that lag.
         a_own = _hi(math.sqrt(an * an + ae * ae + ad * ad), manoeuvre_m_s2)
         trust = _hi(0.0, 1.0 - abs(a_norm - p_norm) / trust_band)
         trust *= _hi(0.0, 1.0 - a_own / manoeuvre_band)
@@ -85,6 +87,7 @@ def attitude_step(
             mx_, my_, mz_ = ax / a_norm, ay / a_norm, az / a_norm
             px, py, pz = px / p_norm, py / p_norm, pz / p_norm
             k = accel_kp * trust * boost * accel_weight
+            # measured x predicted: the rotation that brings the prediction onto the measurement
             ex += k * (my_ * pz - mz_ * py)
             ey += k * (mz_ * px - mx_ * pz)
             ez += k * (mx_ * py - my_ * px)
@@ -92,7 +95,7 @@ def attitude_step(
     if has_mag:
         mn, me, _ = rotate(q, mag[0], mag[1], mag[2])
         if mn * mn + me * me > 1e-8:
-            heading_err = -math.atan2(me, mn) + declination_rad
+            heading_err = -math.atan2(me, mn) + declination_rad  # the field should point to magnetic north
             dn = mag_kp * boost * heading_err
             bx, by, bz = rotate_inverse(q, 0.0, 0.0, dn)
             ex += bx
@@ -100,7 +103,7 @@ def attitude_step(
             ez += bz
     # Bias integrates the correction (limited), rates are corrected.
     bx, by, bz = bias
-    ki = bias_ki * boost
+    ki = bias_ki * boost  # ex..ez already carry one boost: the integral gets boost squared
     bx = _lo(_hi(bx - ki * ex * dt_s, -lim), lim)
     by = _lo(_hi(by - ki * ey * dt_s, -lim), lim)
     bz = _lo(_hi(bz - ki * ez * dt_s, -lim), lim)
