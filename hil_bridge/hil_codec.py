@@ -29,6 +29,7 @@ from hil_bridge.contract import (
     SensorSample,
     _f32,
 )
+from hil_bridge.runtime import slots_constructor
 
 MAGIC_V2 = 0xFD
 HEADER_LEN = 10  # magic, len, incompat, compat, seq, sysid, compid, msgid (3 bytes)
@@ -88,23 +89,28 @@ def encode_actuator(c: ActuatorCommand, seq: int, sysid: int, compid: int) -> by
     return frame(_ACTUATOR.id, _ACTUATOR.crc_extra, payload, seq, sysid, compid)
 
 
+# Built through their slots (hil_bridge.runtime.slots_constructor): a frozen dataclass's __init__ was half the cost
+# of a decode at 250 Hz a vehicle. The values are the same (tests compare them with from_message's).
+_new_sensor = slots_constructor(SensorSample)
+_new_actuator = slots_constructor(ActuatorCommand)
+
+
 def _decode_sensor(payload: bytes) -> SensorSample:
     (t, ax, ay, az, gx, gy, gz, mx, my, mz, abs_p, diff_p, p_alt, temp, flags,
      sensor_id) = _SENSOR.unpacker.unpack(payload)  # fmt: skip
-    # positional, in SensorSample's field order (cheaper than keywords at 250 Hz a vehicle)
-    return SensorSample(t, (ax, ay, az), (gx, gy, gz), (mx, my, mz), abs_p, p_alt, temp, diff_p,
-                        flags & ~FIELD_RESET, bool(flags & FIELD_RESET), sensor_id)  # fmt: skip
+    return _new_sensor(t, (ax, ay, az), (gx, gy, gz), (mx, my, mz), abs_p, p_alt, temp, diff_p, flags & ~FIELD_RESET,
+                       bool(flags & FIELD_RESET), sensor_id)  # fmt: skip
 
 
 def _decode_actuator(payload: bytes) -> ActuatorCommand:
     t, flags, c0, c1, c2, c3, *_, mode = _ACTUATOR.unpacker.unpack(payload)
-    return ActuatorCommand(t, c0, c1, c2, c3, bool(mode & MODE_FLAG_ARMED), bool(flags & ACTUATOR_FLAG_LOCKSTEP))
+    return _new_actuator(t, c0, c1, c2, c3, bool(mode & MODE_FLAG_ARMED), bool(flags & ACTUATOR_FLAG_LOCKSTEP))
 
 
-# msg id -> (CRC extra, full payload size, decoder)
-FAST_DECODERS: dict[int, tuple[int, int, Callable[[bytes], SensorSample | ActuatorCommand]]] = {
-    _SENSOR.id: (_SENSOR.crc_extra, _SENSOR_SIZE, _decode_sensor),
-    _ACTUATOR.id: (_ACTUATOR.crc_extra, _ACTUATOR_SIZE, _decode_actuator),
+# msg id -> (CRC extra as one byte, full payload size, decoder)
+FAST_DECODERS: dict[int, tuple[bytes, int, Callable[[bytes], SensorSample | ActuatorCommand]]] = {
+    _SENSOR.id: (bytes((_SENSOR.crc_extra,)), _SENSOR_SIZE, _decode_sensor),
+    _ACTUATOR.id: (bytes((_ACTUATOR.crc_extra,)), _ACTUATOR_SIZE, _decode_actuator),
 }
 
 
@@ -130,7 +136,7 @@ def decode_frame(buf: bytes | bytearray, start: int) -> FastFrame | None:
     if end + 2 > len(buf):
         return None
     crc_extra, size, decode = fast
-    if x25_crc(buf[start + 1:end] + bytes((crc_extra,))) != buf[end] | buf[end + 1] << 8:
+    if x25_crc(buf[start + 1:end] + crc_extra) != buf[end] | buf[end + 1] << 8:
         return None
     payload = buf[start + HEADER_LEN:end]
     if plen != size:  # MAVLink 2 trimmed its trailing zeros (or a longer payload: only the known fields count)
