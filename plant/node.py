@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import gc
 import json
 import math
 import signal
@@ -426,10 +425,6 @@ def main(argv: list[str] | None = None) -> int:
     links = ", ".join(str(node.link_path(v.sysid)) for v in sim.vehicles)
     print(f"ruav-plant: {len(sim.vehicles)} vehicle(s) at {args.rate_hz:g} Hz, "
           f"{'lockstep' if args.lockstep else 'real time'}; FCC ends: {links}", flush=True)
-    # What start-up made (numba's compiler among it, some 130k objects) stays: out of the collector's sight, so a
-    # full collection in the run walks only the run's objects (110 ms -> 20 ms, docs/plant-model.md)
-    gc.collect()
-    gc.freeze()
     t0 = time.monotonic()
     try:
         node.run()
