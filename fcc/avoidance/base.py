@@ -82,8 +82,9 @@ class NoAvoider:
 # `paper`: the steering behaviours exactly as docs/avoidance.md's corrected equations, without the deviations.
 ALGORITHMS: dict[str, int] = {"none": 0, "steering": 1, "apf": 2, "orca": 3, "paper": 4}
 ALGORITHM_NAMES: dict[int, str] = {v: k for k, v in ALGORITHMS.items()}
-# `paper` until the deviations of `steering` pass the sweep (docs/avoidance.md: a collision on a mixed case)
-DEFAULT_ALGORITHM = "paper"
+# `steering` since its deviations (rules 1-12, docs/avoidance.md) beat the paper's method on every family of the
+# seed-100 sweep: 57/60 against 44/60 (docs/sweep.md)
+DEFAULT_ALGORITHM = "steering"
 
 
 def algorithm_code(name: str) -> int:

@@ -37,7 +37,7 @@ def bench_swap():  # noqa: ANN201 - the tools/ script as a module
 
 def test_oa_algo_paper_selects_the_steering_behaviours_without_the_deviations() -> None:
     r = make_registry()
-    assert avoider_params(r).paper is True  # the default, `paper`, until steering's deviations pass the sweep
+    assert avoider_params(r).paper is False  # the default, `steering` (docs/sweep.md: it beat `paper` on the sweep)
     r.set("OA_ALGO", ALGORITHMS["steering"])
     assert avoider_params(r).paper is False
     r.set("OA_ALGO", ALGORITHMS["paper"])
