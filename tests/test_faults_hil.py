@@ -178,12 +178,19 @@ def test_fcc_killed_mid_mission_the_other_completes_and_the_logs_survive(tmp_pat
     lost_at = by[1]["link_lost_at_s"]
     assert [c for c in by[1]["ground_contacts"] if c["t_s"] > lost_at], "the dead vehicle's impact is logged"
     # The killed FCC's tlog: every record parses, and the last is within the flush interval (+ slack) of the kill.
+    # (How many records there are is a wall-clock matter, telemetry being paced by the wall clock: what must be
+    # there is the set-up and the take-off the test waited for before the kill.)
     tlog = mavutil.mavlink_connection(str(tmp_path / "veh1.tlog"))
-    last_t, n = 0.0, 0
+    last_t, n, kinds, reached = 0.0, 0, set(), set()
     while (m := tlog.recv_match()) is not None:
         last_t, n = m._timestamp, n + 1
+        kinds.add(m.get_type())
+        if m.get_type() == "MISSION_ITEM_REACHED":
+            reached.add(m.seq)
     print(f"  veh1 tlog: {n} messages, the last {killed_at - last_t:.2f} s before the kill")
-    assert n > 100 and killed_at - last_t < 2.0
+    assert {"HEARTBEAT", "MISSION_ITEM_INT", "MISSION_ACK", "COMMAND_ACK"} <= kinds, kinds
+    assert 0 in reached, "the take-off reached before the kill is in the log"
+    assert killed_at - last_t < 2.0
     truth = load_truth_log(bench.truth)
     assert truth["time_s"][truth["sysid"] == 1].max() > lost_at, "the truth log goes on past the kill"
 
