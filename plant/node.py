@@ -104,9 +104,9 @@ class PlantNode:
     def _fault_clock_s(self) -> float:
         """The lines' fault clock (``--hil-fault``): simulated time of the run proper. Read by the relay threads
         when they take bytes: in lockstep the plant does not advance until the answer to the step's sensors has
-        crossed the line, so a step's bytes in both directions meet the same instant. Before the lockstep restart
-        (FCCs still connecting) no phase applies."""
-        if self.options.lockstep and not self._restarted:
+        crossed the line, so a step's bytes in both directions meet the same instant. Before the restart (FCCs
+        still connecting, in either mode) no phase applies."""
+        if not self._restarted:
             return -math.inf
         return self.sim.time_s
 
@@ -125,15 +125,17 @@ class PlantNode:
         wall_step = sim.dt_s
         self.flight_started_wall_s, self.flight_started_cpu_s = t0, time.process_time()  # until a set-up pause
         while not self.stop_requested and (end_usec is None or sim.time_usec <= end_usec):
-            # In lockstep the pause is an instant of the run proper (after the restart): a freewheeling start
-            # that reaches it first (slow FCCs on a loaded machine) must not use it up.
-            if pause_usec is not None and sim.time_usec >= pause_usec and (self._restarted or not opt.lockstep):
+            # The pause is an instant of the run proper (after the restart): a start that reaches it first (slow
+            # FCCs on a loaded machine) must not use it up.
+            if pause_usec is not None and sim.time_usec >= pause_usec and self._restarted:
                 pause_usec = None
                 self._pause()
                 t0 = time.monotonic() - sim.step_count * wall_step
                 self.flight_started_wall_s, self.flight_started_sim_s = time.monotonic(), sim.time_s
                 self.flight_started_cpu_s = time.process_time()
-            lockstep = opt.lockstep and bool(server.connected)
+            # Until every FCC answers, real time waits for them as lockstep does: a process still starting (its
+            # compiled kernels loading) must not find the world seconds ahead of it.
+            lockstep = (opt.lockstep or not self._restarted) and bool(server.connected)
             started_late = False
             if not lockstep:  # real time or freewheeling: step k is due at t0 + k dt
                 delay = t0 + sim.step_count * wall_step - time.monotonic()
@@ -143,11 +145,12 @@ class PlantNode:
             else:
                 t0 = time.monotonic() - sim.step_count * wall_step  # so freewheeling later resumes from now
             report = server.step(sim.time_usec, self._outgoing(sim), wait=lockstep)
-            if not opt.lockstep:
-                self._count_missed(sim.time_usec - sim.step_usec, started_late)
-            elif not self._restarted and len(server.connected) == len(server.endpoints):
+            if not self._restarted and len(server.connected) == len(server.endpoints):
                 sim = self._restart()  # every FCC answers: the run proper starts at t = 0, deterministically
+                t0 = time.monotonic()  # and in real time, now
                 continue
+            if not opt.lockstep and self._restarted:
+                self._count_missed(sim.time_usec - sim.step_usec, started_late)
             commands = dict(report.answers)
             if not lockstep:  # the freshest answer that arrived, whatever step it answered
                 for vid, state in server.vehicles.items():
@@ -175,9 +178,12 @@ class PlantNode:
                               sensor_params=old.sensor_params)  # fmt: skip
         self.sim.announce_reset = True
         self._restarted = True
+        for state in self.server.vehicles.values():
+            state.last_answer = None  # an answer to the old world's clock is no answer to this one's
         if self.log is not None:
             self.log = TruthLog(self.log.path, self.options.truth_log_rate_hz)
-        print("ruav-plant: every FCC answers: restarted at t=0 in lockstep", flush=True)
+        mode = "in lockstep" if self.options.lockstep else "in real time"
+        print(f"ruav-plant: every FCC answers: restarted at t=0 {mode}", flush=True)
         return self.sim
 
     def resume(self, *_: object) -> None:
