@@ -345,7 +345,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     mode.add_argument("--lockstep", dest="lockstep", action="store_true", default=True, help="(default)")
     mode.add_argument("--realtime", dest="lockstep", action="store_false", help="pace steps by the wall clock")
     p.add_argument("--rate-hz", type=float, default=DEFAULT_HIL_RATE_HZ,
-                   help=f"simulation and HIL_SENSOR rate, {MIN_HIL_RATE_HZ:g}..{MAX_HIL_RATE_HZ:g} (default 250)")
+                   help=f"simulation and HIL_SENSOR rate, {MIN_HIL_RATE_HZ:g}..{MAX_HIL_RATE_HZ:g} "
+                   f"(default {DEFAULT_HIL_RATE_HZ:g})")
     p.add_argument("--baud", type=int, default=921600)
     p.add_argument("--paced", action="store_true", help="pace each line at baud/10 bytes per second like RS232")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: the scenario's, or 0)")

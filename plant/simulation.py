@@ -16,6 +16,7 @@ import numpy as np
 
 from hil_bridge.contract import ActuatorCommand, HilValue
 from hil_bridge.geo import LocalFrame
+from hil_bridge.rates import DEFAULT_HIL_RATE_HZ
 from plant.dynamics import CALM, Dynamics, RotorControls, RotorcraftState, SmallHelicopter, sanitize_controls
 from plant.dynamics.heli import yaw_rad
 from plant.dynamics.trim import quat_from_euler
@@ -62,7 +63,7 @@ class TruthSample:
 @dataclass
 class Simulation:
     scenario: Scenario
-    rate_hz: float = 250.0
+    rate_hz: float = DEFAULT_HIL_RATE_HZ
     seed: int = 0
     model: Dynamics = field(default_factory=SmallHelicopter)
     sensor_params: SensorParams = field(default_factory=SensorParams)

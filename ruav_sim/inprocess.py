@@ -23,6 +23,7 @@ from fcc.core import FlightComputer
 from fcc.mission import MissionItem
 from hil_bridge.contract import ActuatorCommand
 from hil_bridge.geo import LocalFrame
+from hil_bridge.rates import DEFAULT_HIL_RATE_HZ
 from plant.scenario import Scenario
 from plant.simulation import Simulation
 from plant.truth_log import TruthLog
@@ -63,7 +64,7 @@ class InProcessResult:
 
 
 def fly(scenario: Scenario, avoider: str = "steering", avoidance: bool = True, duration_s: float = 400.0,
-        truth_rate_hz: float = 10.0, hil_rate_hz: float = 250.0) -> InProcessResult:  # fmt: skip
+        truth_rate_hz: float = 10.0, hil_rate_hz: float = DEFAULT_HIL_RATE_HZ) -> InProcessResult:  # fmt: skip
     """Fly ``scenario`` as ruav-sim would, in this process (``hil_rate_hz``: the plant's step and HIL_SENSOR rate)."""
     wall0 = time.monotonic()
     sim = Simulation(scenario, rate_hz=hil_rate_hz, seed=scenario.seed)

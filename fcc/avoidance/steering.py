@@ -31,6 +31,7 @@ from fcc.avoidance.obstacles import ALL_SOURCES, RUAV_RADIUS_M, TRAFFIC, Obstacl
 from fcc.avoidance.stopping import StoppingParams, limit_approach
 
 NE = tuple[float, float]
+_STOP = StoppingParams()
 RIGHT = 1
 LEFT = -1
 
@@ -67,9 +68,9 @@ class AvoidanceParams:
     mover_margin_m: float = 0.3  # added to the waypoint circle of a mover (extrapolated from a 2 Hz picture)
     turn_accel_m_s2: float = 3.0  # how fast the vehicle changes its velocity: its path while turning is predicted
     # the last guard (fcc/avoidance/stopping.py): no approach faster than a stop short of stop_clearance_m allows
-    stop_accel_m_s2: float = 1.5
-    stop_reaction_s: float = 0.7
-    stop_clearance_m: float = 1.0
+    stop_accel_m_s2: float = _STOP.brake_accel_m_s2
+    stop_reaction_s: float = _STOP.reaction_s
+    stop_clearance_m: float = _STOP.clearance_m
 
     @property
     def half_width_m(self) -> float:

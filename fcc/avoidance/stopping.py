@@ -20,8 +20,8 @@ import numpy as np
 
 @dataclass(frozen=True, slots=True)
 class StoppingParams:
-    brake_accel_m_s2: float = 2.5  # the deceleration counted on (the velocity loop's, well inside the airframe's)
-    reaction_s: float = 0.4  # the velocity loop's lag before the braking takes hold
+    brake_accel_m_s2: float = 1.5  # the deceleration counted on (the velocity loop's, well inside the airframe's)
+    reaction_s: float = 0.7  # the velocity loop's lag before the braking takes hold (its time constant, 0.67 s)
     clearance_m: float = 1.0  # the gap kept between the vehicle's disc and the obstacle when it has stopped
 
 

@@ -1,7 +1,8 @@
 """The pure-Python model as it was before the numba kernel (commit 001dad4): the bit-for-bit reference.
 
 `ReferenceHelicopter` is that commit's `SmallHelicopter` unchanged but for its name and for `HeliLoads`, which it
-imports from plant/dynamics/heli.py so both return the same class. Nothing in the plant uses it:
+imports from plant/dynamics/heli.py so both return the same class (with the helpers `yaw_rad` and
+`rotate_ned_to_body`, which both use as they are). Nothing in the plant uses it:
 tests/plant/test_heli_kernel.py compares the compiled kernel (plant/dynamics/heli_kernel.py) against it float for
 float, and `tools/bench_plant.py --reference` times it. A change of the model's equations goes into both files.
 
@@ -15,7 +16,7 @@ import math
 from collections.abc import Callable, Sequence
 
 from plant.dynamics.controls import sanitize_controls
-from plant.dynamics.heli import HeliLoads
+from plant.dynamics.heli import HeliLoads, rotate_ned_to_body, yaw_rad  # shared, not part of the model
 from plant.dynamics.params import HeliParams, blade_pitch_rad
 from plant.dynamics.state import CALM, RotorControls, RotorcraftState, Vec3
 
@@ -196,29 +197,9 @@ def _make_functions(
     return aero, deriv
 
 
-def yaw_rad(q: Sequence[float]) -> float:
-    """Heading of a body -> NED quaternion (3-2-1 Euler yaw)."""
-    qw, qx, qy, qz = q
-    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-
-
 def _level_quat(q: Sequence[float]) -> tuple[float, float, float, float]:
     half = 0.5 * yaw_rad(q)
     return (math.cos(half), 0.0, 0.0, math.sin(half))
-
-
-def rotate_ned_to_body(q: Sequence[float], vec: Sequence[float]) -> Vec3:
-    """Rotate an NED vector into body axes (R^T vec)."""
-    qw, qx, qy, qz = q
-    vn, ve, vd = vec
-    xx, yy, zz = qx * qx, qy * qy, qz * qz
-    xy, xz, yz = qx * qy, qx * qz, qy * qz
-    wx, wy, wz = qw * qx, qw * qy, qw * qz
-    return (
-        (1.0 - 2.0 * (yy + zz)) * vn + 2.0 * (xy + wz) * ve + 2.0 * (xz - wy) * vd,
-        2.0 * (xy - wz) * vn + (1.0 - 2.0 * (xx + zz)) * ve + 2.0 * (yz + wx) * vd,
-        2.0 * (xz + wy) * vn + 2.0 * (yz - wx) * ve + (1.0 - 2.0 * (xx + yy)) * vd,
-    )
 
 
 class ReferenceHelicopter:
