@@ -196,9 +196,17 @@ def _fly(vehicles: dict[int, gcs.Vehicle], n_items: dict[int, int], plant: subpr
     """Wait until every vehicle has landed after its mission (or the plant's run ends); who completed it."""
     deadline = time.monotonic() + options.wall_timeout_s
     next_print = 0.0
+    # A vehicle is done when a HEARTBEAT sent after its last item was reached says it is disarmed. Heartbeats come
+    # once a wall-clock second, and a fast lockstep run can fly a whole leg in less: the last one seen before the
+    # reach may still be the one from before arming.
+    beats_at_reach: dict[int, int] = {}
+    done = dict.fromkeys(vehicles, False)
     while time.monotonic() < deadline and plant.poll() is None:
         states = {s: v.state for s, v in vehicles.items()}
-        done = {s: st.mission.last_reached == n_items[s] - 1 and not st.armed for s, st in states.items()}
+        for s, st in states.items():
+            if st.mission.last_reached == n_items[s] - 1:
+                beats_at_reach.setdefault(s, st.heartbeats)
+                done[s] = st.heartbeats > beats_at_reach[s] and not st.armed
         if all(done.values()):
             break
         if not options.quiet and time.monotonic() >= next_print:
@@ -216,7 +224,7 @@ def _fly(vehicles: dict[int, gcs.Vehicle], n_items: dict[int, int], plant: subpr
         time.sleep(0.1)
     if not options.quiet:
         print()
-    return {s: v.state.mission.last_reached == n_items[s] - 1 and not v.state.armed for s, v in vehicles.items()}
+    return done
 
 
 def _summary(plant: dict, complete: dict[int, bool], wall_s: float) -> dict:
