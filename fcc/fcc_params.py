@@ -84,6 +84,10 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("OA_MOVER_M", _A.mover_margin_m, 0.0, 5.0, "m", "extra waypoint margin around a mover"),
     ParamSpec("OA_TURN_ACC", _A.turn_accel_m_s2, 0.5, 10.0, "m/s/s",
               "acceleration a turn onto the desired velocity is predicted with"),  # fmt: skip
+    ParamSpec("OA_CROWD_FRAC", _A.crowd_speed_fraction, 0.1, 1.0, "",
+              "right of way held through other RUAVs: at most this share of the speed"),  # fmt: skip
+    ParamSpec("OA_CROWD_T_S", _A.crowd_horizon_s, 0.0, 10.0, "s",
+              "movers' guard: no command that enters a mover's E_br within this (0: off)"),  # fmt: skip
     ParamSpec("OA_STOP_ACC", _A.stop_accel_m_s2, 0.5, 10.0, "m/s/s", "stopping guard: the braking counted on"),
     ParamSpec("OA_STOP_LAG_S", _A.stop_reaction_s, 0.0, 3.0, "s", "stopping guard: the lag before braking"),
     ParamSpec("OA_STOP_CLR_M", _A.stop_clearance_m, 0.0, 5.0, "m", "stopping guard: the gap left when stopped"),
@@ -136,6 +140,8 @@ def avoidance_params(r: ParamRegistry) -> AvoidanceParams:
         chain_length=int(r.get("OA_CHAIN_N")),
         mover_margin_m=r.get("OA_MOVER_M"),
         turn_accel_m_s2=r.get("OA_TURN_ACC"),
+        crowd_speed_fraction=r.get("OA_CROWD_FRAC"),
+        crowd_horizon_s=r.get("OA_CROWD_T_S"),
         stop_accel_m_s2=r.get("OA_STOP_ACC"),
         stop_reaction_s=r.get("OA_STOP_LAG_S"),
         stop_clearance_m=r.get("OA_STOP_CLR_M"),

@@ -27,11 +27,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from fcc.avoidance.base import SAFETY_MARGIN_M, AvoidanceCommand
+from fcc.avoidance.crowd import CrowdParams, clear_of_movers, horizon_reach_m
 from fcc.avoidance.obstacles import ALL_SOURCES, RUAV_RADIUS_M, TRAFFIC, Obstacle, ObstacleSet
 from fcc.avoidance.stopping import StoppingParams, limit_approach
 
 NE = tuple[float, float]
 _STOP = StoppingParams()
+_CROWD = CrowdParams()
 RIGHT = 1
 LEFT = -1
 
@@ -67,6 +69,8 @@ class AvoidanceParams:
     chain_length: int = 4  # obstacles of a group the side is held through (the way around each, in turn)
     mover_margin_m: float = 0.3  # added to the waypoint circle of a mover (extrapolated from a 2 Hz picture)
     turn_accel_m_s2: float = 3.0  # how fast the vehicle changes its velocity: its path while turning is predicted
+    crowd_speed_fraction: float = 0.5  # right of way kept through other movers: at most this share of the speed
+    crowd_horizon_s: float = _CROWD.horizon_s  # the movers' guard: no command into a mover's E_br this soon (0: off)
     # the last guard (fcc/avoidance/stopping.py): no approach faster than a stop short of stop_clearance_m allows
     stop_accel_m_s2: float = _STOP.brake_accel_m_s2
     stop_reaction_s: float = _STOP.reaction_s
@@ -79,6 +83,10 @@ class AvoidanceParams:
     @property
     def stopping(self) -> StoppingParams:
         return StoppingParams(self.stop_accel_m_s2, self.stop_reaction_s, self.stop_clearance_m)
+
+    @property
+    def crowd(self) -> CrowdParams:
+        return CrowdParams(horizon_s=self.crowd_horizon_s)
 
 
 DEFAULT_PARAMS = AvoidanceParams()
@@ -672,6 +680,7 @@ class SteeringAvoider:
         p = self.params
         if p.paper or not p.enabled or len(obstacles) == 0 or out.braking:
             return out
+        out = self._clear_of_movers(out, position_ne_m, obstacles, now_usec, max_speed_m_s)
         still = ~self._arrays_for(obstacles)[2]  # the static obstacles: a mover's box already sees it coming
         if not still.any():
             return out
@@ -683,6 +692,28 @@ class SteeringAvoider:
             return out
         guarded = _limit(guarded, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)
         return replace(out, velocity_ne_m_s=(guarded.real, guarded.imag), active=True)
+
+    def _clear_of_movers(self, out: AvoidanceOutput, position_ne_m: NE, obstacles: ObstacleSet, now_usec: int,
+                         max_speed_m_s: float | None) -> AvoidanceOutput:  # fmt: skip
+        """Rule 14: the command checked against every mover's collision cone at once (fcc/avoidance/crowd.py)."""
+        p = self.params
+        e, _, movers = self._arrays_for(obstacles)
+        if p.crowd_horizon_s <= 0.0 or not movers.any():
+            return out
+        if p.sources != ALL_SOURCES:
+            movers = movers & ((obstacles.source & p.sources) != 0)
+        v = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1])
+        d = _centers(obstacles, now_usec)[movers] - complex(position_ne_m[0], position_ne_m[1])
+        vo = obstacles.vz[movers]
+        reach = horizon_reach_m(max(abs(v), float(np.abs(vo).max(initial=0.0))), p.crowd)
+        near = np.abs(d) - e[movers] < reach
+        if not near.any():
+            return out
+        cleared = clear_of_movers(v, d[near], vo[near], e[movers][near], p.crowd)
+        if cleared == v:
+            return out
+        cleared = _limit(cleared, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)
+        return replace(out, velocity_ne_m_s=(cleared.real, cleared.imag), active=True)
 
     def _steer(
         self,
@@ -743,9 +774,14 @@ class SteeringAvoider:
         desired = complex(desired_velocity_ne_m_s[0], desired_velocity_ne_m_s[1])
         speed = max(abs(desired), p.hover_speed_m_s)
         aim = cur  # the obstacle whose tangent is flown: cur, or beyond the paper the group's outermost on the side
-        chained = None
+        chained, crowded = None, False
         if not p.paper and (cur.moving or kept):  # right of way, or a side held: kept through a group
             chained = _chain(zp, ws, cur, obstacles, p, side, speed, z, derived)
+        if chained is None and not p.paper and cur.moving and side == RIGHT:
+            # rule 13: the other movers do not take the right of way away (they give way right too)
+            still = np.where(derived[2], -1.0, derived[0])
+            if not _path_blocked(obstacles, p, d, _way(zp, cur, p, RIGHT), speed, cur.index, still):
+                chained, crowded = cur, True  # blocked by movers only: right, and slower (they need the time)
         if chained is None:
             first, side = side, _choose_side(zp, cur, obstacles, p, side, speed, d, derived[0])
             if side == 0 and not p.paper:  # static, or a group of movers: around the whole group, either side
@@ -783,7 +819,7 @@ class SteeringAvoider:
         if not p.paper:
             v = _adapted(v, desired, cur, p, obstacles, d, derived[0])
             self._last_side, self._last_active_usec = side, now_usec
-        v = _limit(v, vmax)
+        v = _limit(v, vmax * p.crowd_speed_fraction if crowded else vmax)
         wp = _to_ground(zp, aim, t_rel)
         return AvoidanceOutput(
             velocity_ne_m_s=(v.real, v.imag),

@@ -19,6 +19,7 @@ from fcc.avoidance import (
     SteeringAvoider,
     detect,
     make_avoider,
+    path_clear,
 )
 from fcc.fcc_params import avoider_params, make_registry
 
@@ -113,3 +114,41 @@ def test_a_side_held_through_a_pair_of_static_obstacles_does_not_flip() -> None:
     later = a.update((8.1, -1.6), (4.25, -2.64), (4.89, 1.04), pair, 2_580_000, goal_ne_m=(80.0, 0.0))
     assert later.active and later.side == LEFT
     assert later.velocity_ne_m_s[1] < 0.0  # still heading out to the left
+
+
+# --- rule 13: the other RUAVs do not take the right of way away ---------------------------------------------------
+
+def _four_way() -> ObstacleSet:
+    # scenarios/four_swap.toml as RUAV 2 saw it 9 m into its leg (flying west at 4.4 m/s, 21 m from the crossing):
+    # one RUAV comes head-on from 41 m, two cross from either side, all four reach the crossing together
+    return ObstacleSet.build([(-21.08, -29.73), (21.47, -30.19), (0.56, -50.80)], [0.775] * 3,
+                             [(4.357, 0.066), (-4.424, 0.074), (-0.044, 4.435)], TRAFFIC, 0, [1, 3, 4], 0)  # fmt: skip
+
+
+def test_a_four_way_meeting_keeps_the_right_of_way_instead_of_turning_left() -> None:
+    # the way around the first threat on the right meets a third RUAV: the side check against all obstacles
+    # (as for a static one) flips to the LEFT, against the rule the others follow; the others turn right too, so
+    # only static obstacles may take the right of way away
+    out = SteeringAvoider(STEERING).update((0.19, -9.36), (0.05, -4.39), (0.01, -4.0), _four_way(), 52_000,
+                                           max_speed_m_s=4.0, goal_ne_m=(0.38, -60.07))  # fmt: skip
+    assert out.active and not out.braking and out.side == RIGHT
+    vn, ve = out.velocity_ne_m_s
+    assert vn > 0.0 > ve  # veering right (north of west), not stopping
+    assert abs(math.degrees(math.atan2(vn, -ve))) < 60.0  # and not turning away from the crossing
+    # and slower, so the others' turns (and this helicopter's) have the time to take effect
+    assert math.hypot(vn, ve) <= STEERING.crowd_speed_fraction * 4.0 + 1e-9
+    first_only = _four_way().select([True, False, False])
+    alone = SteeringAvoider(STEERING).update((0.19, -9.36), (0.05, -4.39), (0.01, -4.0), first_only, 52_000,
+                                             max_speed_m_s=4.0, goal_ne_m=(0.38, -60.07))  # fmt: skip
+    assert alone.active and alone.side == RIGHT and math.hypot(*alone.velocity_ne_m_s) > 3.0  # one RUAV: no slowing
+
+
+def test_a_static_obstacle_on_the_right_way_is_still_gone_around() -> None:
+    # a head-on RUAV with a pole just right of the way around it: the other RUAVs may not take the right of way
+    # away, but the pole does not move aside, so the way flown goes around both (the group, rule 2), clear of it
+    pole = ObstacleSet.build([(-3.5, 15.0)], [1.0], None, 1, 0, [7], 0)
+    both = ObstacleSet.build([(0.0, 30.0), (-3.5, 15.0)], [0.775, 1.0], [(0.0, -4.0), (0.0, 0.0)],
+                             [TRAFFIC, 1], 0, [2, 7], 0)  # fmt: skip
+    out = SteeringAvoider(STEERING).update((0.0, 0.0), (0.0, 4.0), (0.0, 4.0), both, 0, goal_ne_m=(0.0, 60.0))
+    assert out.active and out.obstacle_index == 0 and out.side == RIGHT and out.target_ne_m is not None
+    assert path_clear((0.0, 0.0), out.target_ne_m, 4.0, pole, STEERING)

@@ -1,0 +1,104 @@
+"""Rule 14, the movers' guard (fcc/avoidance/crowd.py): a command is checked against every mover's collision cone
+at once, and replaced by the nearest one that no cone holds within the horizon."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from fcc.avoidance import RIGHT, TRAFFIC, AvoidanceParams, ObstacleSet, SteeringAvoider
+from fcc.avoidance.crowd import CrowdParams, clear_of_movers, first_conflict_s
+from fcc.fcc_params import avoider_params, make_registry
+
+P = CrowdParams()
+E = 3.15  # E_br of a RUAV seen by a RUAV: 0.775 + 0.775 + 1.6
+
+
+def _conflict(v: complex, d: complex, vo: complex, e: float = E) -> float:
+    return float(first_conflict_s(np.array([v]), np.array([d]), np.array([vo]), np.array([e]))[0])
+
+
+def test_the_first_conflict_is_when_the_relative_motion_enters_e_br() -> None:
+    assert _conflict(4 + 0j, 30 + 0j, -4 + 0j) == pytest.approx((30.0 - E) / 8.0)  # head-on
+    assert _conflict(4 + 0j, 30 + 0j, 4 + 0j) == math.inf  # the same velocity: never closer
+    assert _conflict(-4 + 0j, 30 + 0j, -4 + 0j) == math.inf  # going the same way, apart
+    assert _conflict(4 + 0j, 30 + 4j, -4 + 0j) == math.inf  # passing 4 m to the side, outside E_br
+    assert _conflict(4 + 0j, 30 + 3j, -4 + 0j) < math.inf  # 3 m: inside it
+    assert _conflict(1 + 0j, 2 + 0j, 0j) == 0.0  # already inside and closing
+    assert _conflict(-1 + 0j, 2 + 0j, 0j) == math.inf  # inside and leaving: no conflict
+
+
+def test_a_command_no_cone_holds_passes_unchanged() -> None:
+    d, vo, e = np.array([30 + 10j]), np.array([-4 + 0j]), np.array([E])
+    assert clear_of_movers(4 + 0j, d, vo, e, P) == 4 + 0j
+
+
+def test_a_head_on_mover_inside_the_horizon_is_given_way_to_on_the_right() -> None:
+    d, vo, e = np.array([20 + 0j]), np.array([-4 + 0j]), np.array([E])  # dead ahead, meets us in 2.1 s
+    v = clear_of_movers(4 + 0j, d, vo, e, P)
+    assert _conflict(v, d[0], vo[0]) >= P.horizon_s
+    assert v.imag > 0.0  # turned right (east of north), as every RUAV gives way
+    assert abs(v) == pytest.approx(4.0)  # a turn is enough here: no need to slow down
+    # a little left of the line, the smaller turn (right again) is taken; a little right of it, the smaller turn
+    # is left: both vehicles see each other on the same side, so their two turns still add up
+    assert clear_of_movers(4 + 0j, np.array([20 - 0.5j]), vo, e, P).imag > 0.0
+    assert clear_of_movers(4 + 0j, np.array([20 + 1.5j]), vo, e, P).imag < 0.0
+
+
+def test_boxed_in_the_latest_conflict_is_flown() -> None:
+    # movers closing from every side at once: no candidate is free; the one whose conflict comes last is taken
+    ring = 6.0 * np.exp(1j * np.radians(np.arange(0, 360, 30)))
+    v = clear_of_movers(3 + 0j, ring, -ring / 6.0, np.full(ring.shape, E), P)
+    cand_t = _conflict_all(v, ring)
+    assert cand_t < P.horizon_s
+    assert cand_t >= _conflict_all(3 + 0j, ring)
+
+
+def _conflict_all(v: complex, ring: np.ndarray) -> float:
+    return float(first_conflict_s(np.array([v]), ring, -ring / 6.0, np.full(ring.shape, E))[0])
+
+
+# --- in the steering behaviours ---------------------------------------------------------------------------------
+
+STEERING = AvoidanceParams()
+
+
+def _corner() -> ObstacleSet:
+    # a RUAV head-on 25 m ahead (the box's threat, passed right) and a second one crossing from the right front,
+    # which the tangent around the first runs into
+    return ObstacleSet.build([(25.0, 0.0), (8.0, 9.0)], [0.775] * 2, [(-4.0, 0.0), (-2.0, -2.0)], TRAFFIC, 0,
+                             [2, 3], 0)  # fmt: skip
+
+
+def test_the_guard_turns_a_command_that_would_enter_a_movers_e_br_soon() -> None:
+    args = ((0.0, 0.0), (4.0, 0.0), (4.0, 0.0), _corner(), 0)
+    with_guard = SteeringAvoider(STEERING).update(*args, max_speed_m_s=4.0)
+    without = SteeringAvoider(replace(STEERING, crowd_horizon_s=0.0)).update(*args, max_speed_m_s=4.0)
+    assert without.obstacle_index == 0 and without.side == with_guard.side == RIGHT  # the box: around the first
+    d, vo = _corner().z, _corner().vz
+    v0, v1 = complex(*without.velocity_ne_m_s), complex(*with_guard.velocity_ne_m_s)
+    assert _conflict(v0, d[1], vo[1]) < STEERING.crowd_horizon_s  # the tangent: into the second within 1.3 s
+    assert with_guard.active
+    assert min(_conflict(v1, d[k], vo[k]) for k in (0, 1)) >= STEERING.crowd_horizon_s  # clear of both
+
+
+def test_the_guard_leaves_the_paper_variant_and_static_obstacles_alone() -> None:
+    paper = replace(STEERING, paper=True)
+    args = ((0.0, 0.0), (4.0, 0.0), (4.0, 0.0), _corner(), 0)
+    off = replace(paper, crowd_horizon_s=0.0)
+    assert SteeringAvoider(paper).update(*args).velocity_ne_m_s == SteeringAvoider(off).update(*args).velocity_ne_m_s
+    pole = ObstacleSet.build([(8.0, 4.0)], [0.775])  # the same circle, standing still: rule 12's, not this one's
+    a = SteeringAvoider(STEERING).update((0.0, 0.0), (4.0, 0.0), (4.0, 0.0), pole, 0)
+    b = SteeringAvoider(replace(STEERING, crowd_horizon_s=0.0)).update((0.0, 0.0), (4.0, 0.0), (4.0, 0.0), pole, 0)
+    assert a.velocity_ne_m_s == b.velocity_ne_m_s
+
+
+def test_oa_crowd_t_s_sets_the_horizon_and_zero_turns_it_off() -> None:
+    r = make_registry()
+    assert avoider_params(r).crowd_horizon_s == CrowdParams().horizon_s
+    r.set("OA_CROWD_T_S", 0.0)
+    got = avoider_params(r)
+    assert isinstance(got, AvoidanceParams) and got.crowd_horizon_s == 0.0
