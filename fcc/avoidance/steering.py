@@ -778,8 +778,8 @@ class SteeringAvoider:
         if not p.paper and (cur.moving or kept):  # right of way, or a side held: kept through a group
             chained = _chain(zp, ws, cur, obstacles, p, side, speed, z, derived)
         if chained is None and not p.paper and cur.moving and side == RIGHT:
-            # rule 13: the other movers do not take the right of way away (they give way right too)
-            still = np.where(derived[2], -1.0, derived[0])
+            # rule 13: the other RUAVs (ADS-B traffic) do not take the right of way away: they give way right too
+            still = np.where(derived[2] & ((obstacles.source & TRAFFIC) != 0), -1.0, derived[0])
             if not _path_blocked(obstacles, p, d, _way(zp, cur, p, RIGHT), speed, cur.index, still):
                 chained, crowded = cur, True  # blocked by movers only: right, and slower (they need the time)
         if chained is None:
