@@ -32,6 +32,7 @@ from fcc.gcs_link.signing import LinkSigning, SigningKeyError
 from fcc.params import ParamError
 from hil_bridge.contract import SensorSample
 from hil_bridge.endpoint import MavEndpoint
+from hil_bridge.realtime_sched import apply_realtime_priority, realtime_priority_problem
 from hil_bridge.runtime import prepare_hot_loop
 from hil_bridge.serial_line import DeviceError, LinkClosed, open_serial_device
 
@@ -43,7 +44,8 @@ HIL_REOPEN_EVERY_S = 1.0  # a hung-up HIL device is tried again this often
 
 class FccNode:
     def __init__(self, fc: FlightComputer, hil: MavEndpoint, gcs: GcsServer,
-                 reopen_hil: Callable[[], MavEndpoint] | None = None) -> None:  # fmt: skip
+                 reopen_hil: Callable[[], MavEndpoint] | None = None,
+                 realtime_priority: int | None = None) -> None:  # fmt: skip
         self.fc = fc
         self.hil = hil
         self.gcs = gcs
@@ -61,12 +63,19 @@ class FccNode:
         self.sensor_late = 0  # HIL_SENSOR samples handled when a newer one was already waiting (the FCC was behind)
         self._cpu_at_arm_s: float | None = None  # CPU time when first armed: the summary's cost of the flight
         self.cycle_times_s: deque[float] = deque(maxlen=100_000)  # control-cycle compute times, for the summary
+        self.requested_priority = realtime_priority  # SCHED_FIFO for the cycle loop (hil_bridge.realtime_sched)
+        self.realtime_priority: int | None = None  # what was obtained (None: normal priority)
 
     def request_stop(self, *_: object) -> None:
         self.stop_requested = True
 
     def run(self, duration_s: float | None = None) -> None:
         prepare_hot_loop()
+        if self.requested_priority is not None:  # here, not at start-up: see hil_bridge.realtime_sched
+            outcome = apply_realtime_priority(self.requested_priority)
+            self.realtime_priority = outcome.priority
+            if outcome.warning is not None:
+                print(f"ruav-fcc: {outcome.warning}", file=sys.stderr, flush=True)
         end = None if duration_s is None else time.monotonic() + duration_s
         while not self.stop_requested and (end is None or time.monotonic() < end):
             hil_fd = self.hil.fileno() if self.hil_open else None
@@ -158,6 +167,10 @@ class FccNode:
         if times:
             median_us, p99_us = times[len(times) // 2] * 1e6, times[int(len(times) * 0.99)] * 1e6
             cycle = f"cycle median {median_us:.0f} us p99 {p99_us:.0f} us; "
+        sched = ""
+        if self.requested_priority is not None:
+            sched = (f"; SCHED_FIFO priority {self.realtime_priority}" if self.realtime_priority is not None
+                     else "; normal priority (SCHED_FIFO refused)")  # fmt: skip
         return (
             f"ruav-fcc: {fc.counters.cycles} cycles, sim {fc.time_usec * 1e-6:.2f} s, {cycle}mode {fc.mode.name}, "
             f"armed {fc.commander.armed}; hil rx {st.frames_rx} tx {st.frames_tx} crc {st.crc_errors} "
@@ -165,7 +178,7 @@ class FccNode:
             f"{est.gps_rejected} time {est.time_rejected}; divergences {fc.estimator.divergence.counters.resets}; "
             f"gcs rx {self.gcs.counters.received} bad {self.gcs.counters.bad_data}; sensor samples late "
             f"{self.sensor_late} skipped {fc.clock.skipped}; cpu {cpu:.2f} s, "
-            f"since armed {flight:.2f} s"
+            f"since armed {flight:.2f} s{sched}"
         )
 
 
@@ -212,6 +225,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="when the HIL line hangs up (the plant died), stay up and reopen --hil every second (default: "
                         "exit, which is how ruav-sim's runs end)")
     p.add_argument("--duration-s", type=float, help="stop after this many wall-clock seconds")
+    p.add_argument("--realtime-priority", type=int, metavar="PRIO",
+                   help="run the control cycles under SCHED_FIFO at this priority, 1..99 (needs root or "
+                        "CAP_SYS_NICE; without, a warning and normal priority; docs/scale.md)")
     return p.parse_args(argv)
 
 
@@ -219,6 +235,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if not 1 <= args.sysid <= 250:
         print(f"ruav-fcc: --sysid {args.sysid}: must be 1..250", file=sys.stderr)
+        return 2
+    if args.realtime_priority is not None and (problem := realtime_priority_problem(args.realtime_priority)):
+        print(f"ruav-fcc: --realtime-priority: {problem}", file=sys.stderr)
         return 2
     warm_up_kernels()  # before the HIL line is opened: a compile must not stall a control cycle
     registry = make_registry()
@@ -255,7 +274,8 @@ def main(argv: list[str] | None = None) -> int:
         return MavEndpoint(open_serial_device(args.hil, args.baud), args.sysid, COMPONENT_ID)
 
     node = FccNode(fc, MavEndpoint(line, args.sysid, COMPONENT_ID), gcs,
-                   reopen_hil=reopen if args.hil_reopen else None)  # fmt: skip
+                   reopen_hil=reopen if args.hil_reopen else None,
+                   realtime_priority=args.realtime_priority)  # fmt: skip
     signal.signal(signal.SIGINT, node.request_stop)
     signal.signal(signal.SIGTERM, node.request_stop)
     try:

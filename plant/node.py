@@ -25,6 +25,7 @@ from hil_bridge.contract import ActuatorCommand, GpsFix
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
 from hil_bridge.rates import DEFAULT_HIL_RATE_HZ, MAX_HIL_RATE_HZ, MIN_HIL_RATE_HZ, hil_rate_problem
+from hil_bridge.realtime_sched import apply_realtime_priority, realtime_priority_problem
 from hil_bridge.runtime import prepare_hot_loop
 from hil_bridge.serial_line import FaultPhase, LinkClosed, VirtualSerialLine, checked_schedule, parse_fault_phase
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_config
@@ -58,6 +59,7 @@ class PlantOptions:
     flightgear: FlightGearConfig | None = None  # live FlightGear output (docs/flightgear.md)
     gps_outage_s: tuple[float, float] | None = None  # (start, duration) in simulated seconds: no HIL_GPS sent
     hil_faults: tuple[FaultPhase, ...] = ()  # on every HIL line, both directions, in simulated seconds
+    realtime_priority: int | None = None  # SCHED_FIFO for the steps (--realtime only; hil_bridge.realtime_sched)
 
 
 class PlantNode:
@@ -92,6 +94,7 @@ class PlantNode:
         self.rotor_stopped: set[int] = set()  # lost for SIGNAL_LOSS_ROTOR_STOP_S: the rotor stopped until it is back
         self.ground_contacts: list[tuple[int, float, float]] = []  # (sysid, t_s, vertical speed m/s down)
         self._on_ground: dict[int, tuple[bool, float]] = {}  # sysid -> (on the ground, vertical speed)
+        self.realtime_priority: int | None = None  # the SCHED_FIFO priority obtained (None: normal priority)
 
     def _outgoing(self, sim: Simulation) -> dict[int, list]:
         """This step's messages to each FCC; no HIL_GPS inside the GPS outage (``--gps-outage``)."""
@@ -118,6 +121,11 @@ class PlantNode:
 
     def run(self) -> None:
         prepare_hot_loop()
+        if self.options.realtime_priority is not None:  # here, not at start-up: see hil_bridge.realtime_sched
+            outcome = apply_realtime_priority(self.options.realtime_priority)
+            self.realtime_priority = outcome.priority
+            if outcome.warning is not None:
+                print(f"ruav-plant: {outcome.warning}", file=sys.stderr, flush=True)
         sim, server, opt = self.sim, self.server, self.options
         end_usec = None if opt.duration_s is None else round(opt.duration_s * 1e6)
         pause_usec = None if opt.pause_at_s is None else round(opt.pause_at_s * 1e6)
@@ -269,6 +277,9 @@ class PlantNode:
             )
         if not self.options.lockstep:
             parts.append(f"late-started steps {self.late_start_steps}")
+        if self.options.realtime_priority is not None:
+            parts.append(f"SCHED_FIFO priority {self.realtime_priority}" if self.realtime_priority is not None
+                         else "normal priority (SCHED_FIFO refused)")  # fmt: skip
         return "; ".join(parts)
 
     def summary_dict(self, wall_s: float) -> dict[str, object]:
@@ -312,6 +323,7 @@ class PlantNode:
             "cpu_s": round(time.process_time(), 3),
             "flight_cpu_s": round(time.process_time() - self.flight_started_cpu_s, 3),  # from the end of set-up
             "flight_sim_s": round(sim.time_s - self.flight_started_sim_s, 3),
+            "realtime_priority": self.realtime_priority,  # SCHED_FIFO obtained, None: normal priority
         }
 
     def _line_faults(self, sysid: int) -> dict[str, dict[str, int]]:
@@ -366,6 +378,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                    help="faults on every HIL line, both directions, from START_S for DURATION_S of simulated time: "
                         "drop=R loses each byte with probability R, bitflip=R flips one bit of each byte with "
                         "probability R (e.g. 10:1:drop=1); repeatable, phases must not overlap")
+    p.add_argument("--realtime-priority", type=int, metavar="PRIO",
+                   help="with --realtime: step under SCHED_FIFO at this priority, 1..99 (needs root or CAP_SYS_NICE; "
+                        "without, a warning and normal priority; docs/scale.md)")
     return p.parse_args(argv)
 
 
@@ -388,6 +403,11 @@ def main(argv: list[str] | None = None) -> int:
     if (problem := hil_rate_problem(args.rate_hz)) is not None:
         print(f"ruav-plant: --rate-hz: {problem}", file=sys.stderr)
         return 2
+    if args.realtime_priority is not None:
+        problem = realtime_priority_problem(args.realtime_priority) if not args.lockstep else "needs --realtime"
+        if problem is not None:
+            print(f"ruav-plant: --realtime-priority: {problem}", file=sys.stderr)
+            return 2
     try:
         scenario: Scenario = load_scenario(args.scenario) if args.scenario else default_scenario(args.vehicles or 1)
         scenario = with_wind_flags(scenario, args.wind, args.turbulence)
@@ -420,6 +440,7 @@ def main(argv: list[str] | None = None) -> int:
         seed=seed, duration_s=args.duration_s, answer_timeout_s=args.answer_timeout_s, truth_log=args.truth_log,
         pause_at_s=args.pause_at_s, summary_json=args.summary_json, flightgear=flightgear_config(args),
         gps_outage_s=tuple(args.gps_outage) if args.gps_outage else None, hil_faults=hil_faults,
+        realtime_priority=args.realtime_priority,
     )  # fmt: skip
     try:
         node = PlantNode(sim, options)

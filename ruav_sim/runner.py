@@ -32,6 +32,7 @@ import gcs
 from fcc.avoidance import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_code
 from hil_bridge.geo import LocalFrame
 from hil_bridge.rates import DEFAULT_HIL_RATE_HZ, MAX_HIL_RATE_HZ, MIN_HIL_RATE_HZ, hil_rate_problem
+from hil_bridge.realtime_sched import SUGGESTED_REALTIME_PRIORITY, obtained_priority, realtime_priority_problem
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_argv, flightgear_config
 from plant.flightgear.sender import FlightGearConfig
 from plant.scenario import ScenarioError, load_scenario, with_wind_flags
@@ -68,12 +69,19 @@ class SimOptions:
     answer_timeout_s: float | None = None
     figures: bool = True
     hil_rate_hz: float = DEFAULT_HIL_RATE_HZ  # the plant's step and HIL_SENSOR rate (hil_bridge/rates.py)
+    realtime_priority: int | None = None  # real time only: the plant's SCHED_FIFO priority, the FCCs' one below
+
+
+def fcc_priority(plant_priority: int) -> int:
+    """The FCCs' SCHED_FIFO priority under a plant at ``plant_priority``: one below, so that the plant, which owns
+    the clock and whose late step makes every FCC late, is never queued behind an FCC's cycle (1 stays 1)."""
+    return max(plant_priority - 1, 1)
 
 
 class _Lines:
     """A process's output lines, collected by a thread (so waiting on one never blocks the other)."""
 
-    def __init__(self, stream, echo: bool = False) -> None:
+    def __init__(self, stream, echo: tuple[str, ...] = ()) -> None:
         self.lines: list[str] = []
         self._echo = echo
         self._thread = threading.Thread(target=self._read, args=(stream,), daemon=True)
@@ -82,7 +90,7 @@ class _Lines:
     def _read(self, stream) -> None:
         for line in iter(stream.readline, ""):
             self.lines.append(line.rstrip("\n"))
-            if self._echo and "--flightgear" in line:  # the plant's FlightGear warnings: the user should see them
+            if any(flag in line for flag in self._echo):  # the plant's warnings about these: the user should see them
                 print(line, end="", file=sys.stderr, flush=True)
 
     def has(self, text: str) -> bool:
@@ -105,6 +113,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                      "--duration-s", str(options.duration_s), "--rate-hz", str(options.hil_rate_hz)]  # fmt: skip
         if not options.lockstep:
             plant_cmd.append("--realtime")
+            if options.realtime_priority is not None:
+                plant_cmd += ["--realtime-priority", str(options.realtime_priority)]
         plant_cmd += flightgear_argv(options.flightgear)
         plant_cmd += [f"{flag}={value}" for flag, value in (("--wind", options.wind),
                       ("--turbulence", options.turbulence)) if value is not None]  # fmt: skip
@@ -115,7 +125,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         # idle worker threads (one per core, in each process) spin and take CPU from the others.
         env = {**os.environ, "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "1")}
         plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-        plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr, echo=options.flightgear is not None)
+        echo = ("--realtime-priority",) + (("--flightgear",) if options.flightgear is not None else ())
+        plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr, echo=echo)
         fccs: dict[int, subprocess.Popen[str]] = {}
         links: dict[int, gcs.Link] = {}
         try:
@@ -132,6 +143,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                        "--params", str(params)]  # fmt: skip
                 for url in options.extra_gcs:
                     cmd += ["--gcs", url]
+                if not options.lockstep and options.realtime_priority is not None:
+                    cmd += ["--realtime-priority", str(fcc_priority(options.realtime_priority))]
                 log = open(out / f"fcc{s}.log", "w")  # noqa: SIM115 - the process owns it until it exits
                 fccs[s] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, env=env)
                 links[s] = gcs.connect(f"udpin:127.0.0.1:{port}")
@@ -152,6 +165,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
                 if not ack.accepted:
                     raise SetupError(f"veh{spec.sysid} refused the mission: {ack.result_name}")
                 vehicles[spec.sysid] = v
+            # Each FCC set its policy when its cycle loop started, before it answered the set-up above.
+            fcc_priorities = [obtained_priority(p.pid) for p in fccs.values()]
             plant.send_signal(signal.SIGUSR1)
             complete = _fly(vehicles, {s.sysid: len(mission_for(s, frame)) for s in scenario.vehicles}, plant,
                             options)  # fmt: skip
@@ -172,6 +187,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
     wall_s = time.monotonic() - wall0
     plant_summary = json.loads((out / "plant_summary.json").read_text())
     summary = _summary(plant_summary, complete, wall_s)
+    summary["realtime_priority_requested"] = None if options.lockstep else options.realtime_priority
+    summary["fcc_realtime_priority"] = None if None in fcc_priorities else min(fcc_priorities, default=None)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     from ruav_sim.figures import draw  # matplotlib (the sim extra) only once a run has something to draw
 
@@ -255,6 +272,7 @@ def _summary(plant: dict, complete: dict[int, bool], wall_s: float) -> dict:
         "flight_real_time_factor": plant.get("flight_real_time_factor"),  # from the end of set-up to the end
         "late_steps": plant.get("late_steps", 0),
         "missed_deadlines": plant.get("missed_deadlines", 0),
+        "realtime_priority": plant.get("realtime_priority"),  # the plant's SCHED_FIFO priority, None: normal
     }
 
 
@@ -292,6 +310,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--hil-rate-hz", type=float, default=DEFAULT_HIL_RATE_HZ, metavar="HZ",
                    help=f"the HIL step rate, {MIN_HIL_RATE_HZ:g}..{MAX_HIL_RATE_HZ:g} "
                    f"(default {DEFAULT_HIL_RATE_HZ:g}; 100 for many vehicles, docs/scale.md)")
+    p.add_argument("--realtime-priority", type=int, metavar="PRIO",
+                   help="with --realtime: run the plant under SCHED_FIFO at PRIO (1..99, e.g. "
+                   f"{SUGGESTED_REALTIME_PRIORITY}) and the FCCs one below; needs root or CAP_SYS_NICE (without, a "
+                   "warning and normal priority); docs/scale.md")
     args = p.parse_args(argv)
     if not args.scenario.exists():
         print(f"ruav-sim: {args.scenario}: no such file", file=sys.stderr)
@@ -299,11 +321,17 @@ def main(argv: list[str] | None = None) -> int:
     if (problem := hil_rate_problem(args.hil_rate_hz)) is not None:
         print(f"ruav-sim: --hil-rate-hz: {problem}", file=sys.stderr)
         return 2
+    if args.realtime_priority is not None:
+        problem = realtime_priority_problem(args.realtime_priority) if not args.lockstep else "needs --realtime"
+        if problem is not None:
+            print(f"ruav-sim: --realtime-priority: {problem}", file=sys.stderr)
+            return 2
     out = args.out or Path("out") / args.scenario.stem
     opts = SimOptions(model=args.model, lockstep=args.lockstep, duration_s=args.duration_s,
                       extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance, avoider=args.avoider,
                       flightgear=flightgear_config(args), wind=args.wind,
-                      turbulence=args.turbulence, hil_rate_hz=args.hil_rate_hz)  # fmt: skip
+                      turbulence=args.turbulence, hil_rate_hz=args.hil_rate_hz,
+                      realtime_priority=args.realtime_priority)  # fmt: skip
     try:
         import ruav_sim.figures  # noqa: F401 - before a minute of flying: the figures need matplotlib
     except ImportError as exc:
@@ -326,6 +354,9 @@ def main(argv: list[str] | None = None) -> int:
           f"sim {summary['sim_time_s']:.0f} s in {summary['wall_time_s']:.0f} s wall "
           f"(RTF {summary['real_time_factor']}, flight RTF {summary['flight_real_time_factor']}); late steps "
           f"{summary['late_steps']}, missed deadlines {summary['missed_deadlines']}")  # fmt: skip
+    if summary["realtime_priority_requested"] is not None:
+        print(f"  SCHED_FIFO priority obtained: plant {summary['realtime_priority'] or 'none (normal)'}, FCCs "
+              f"{summary['fcc_realtime_priority'] or 'none (normal, or not all of them)'}")  # fmt: skip
     print(f"  summary: {out / 'summary.json'}; figures: {', '.join(summary['figures'])}")
     if not args.lockstep and summary["missed_deadlines"]:
         print(f"ruav-sim: warning: the real-time run could not keep up: {summary['missed_deadlines']} missed "

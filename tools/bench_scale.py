@@ -13,6 +13,8 @@ HIL_SENSOR/HIL_ACTUATOR_CONTROLS echo between two processes, as tools/bench_link
     python tools/bench_scale.py --inprocess --n 8 --duration-s 60   # the in-process lane's CPU per vehicle-step
     python tools/bench_scale.py --inprocess --scenario scenarios/paper_case3.toml --duration-s 60
     python tools/bench_scale.py --n 8,16 --hil-rate-hz 250,100   # each N at both HIL rates (ruav-sim --hil-rate-hz)
+    python tools/bench_scale.py --no-lockstep --realtime-n 8 --hil-rate-hz 100 --realtime-priority none,10 \
+        --realtime-repeats 2    # real time at normal priority and under SCHED_FIFO 10, interleaved (as root)
 
 With --inprocess the same circle swaps (or --scenario's file) are flown in this process instead (the sweep's lane,
 ``ruav_sim.inprocess.fly``: plant ``Simulation`` and one ``FlightComputer`` per vehicle, no ptys), and the table
@@ -33,6 +35,7 @@ import time
 from pathlib import Path
 
 from hil_bridge.rates import DEFAULT_HIL_RATE_HZ, hil_rate_problem
+from hil_bridge.realtime_sched import realtime_priority_problem
 from plant.scenario import load_scenario
 from ruav_sim.inprocess import fly as fly_inprocess
 from ruav_sim.runner import SimOptions, run
@@ -77,11 +80,13 @@ def fcc_cpu_s(out: Path) -> float:
     return total
 
 
-def fly(n: int, lockstep: bool, duration_s: float, workdir: Path, rate_hz: float = DEFAULT_HIL_RATE_HZ) -> dict:
+def fly(n: int, lockstep: bool, duration_s: float, workdir: Path, rate_hz: float = DEFAULT_HIL_RATE_HZ,
+        realtime_priority: int | None = None) -> dict:  # fmt: skip
     scenario = workdir / f"swap{n}.toml"
     scenario.write_text(circle_swap_toml(n))
-    out = workdir / f"out{n}{'' if lockstep else 'rt'}_{rate_hz:g}"
-    options = SimOptions(lockstep=lockstep, duration_s=duration_s, quiet=True, figures=False, hil_rate_hz=rate_hz)
+    out = workdir / f"out{n}{'' if lockstep else 'rt'}_{rate_hz:g}_{realtime_priority}"
+    options = SimOptions(lockstep=lockstep, duration_s=duration_s, quiet=True, figures=False, hil_rate_hz=rate_hz,
+                         realtime_priority=realtime_priority)  # fmt: skip
     summary = run(scenario, out, options)
     plant = json.loads((out / "plant_summary.json").read_text())
     steps = plant["flight_sim_s"] * rate_hz * n  # the flight: from the end of set-up, when the FCCs have armed
@@ -123,7 +128,23 @@ def main(argv: list[str] | None = None) -> int:
                    "instead of the circle swaps of --n")  # fmt: skip
     p.add_argument("--hil-rate-hz", default=f"{DEFAULT_HIL_RATE_HZ:g}",
                    help="HIL step rates to fly each N at, e.g. 250,100 (default 250)")  # fmt: skip
+    p.add_argument("--realtime-priority", default="none", metavar="LIST",
+                   help="--realtime runs: SCHED_FIFO priorities of the plant (the FCCs one below; ruav-sim "
+                   "--realtime-priority), 'none' for normal priority; e.g. none,10 flies each run both ways "
+                   "(default none)")  # fmt: skip
+    p.add_argument("--realtime-repeats", type=int, default=1, help="--realtime runs: fly each this many times, "
+                   "interleaved with the other priorities (default 1)")  # fmt: skip
     args = p.parse_args(argv)
+    priorities: list[int | None] = []
+    for x in args.realtime_priority.split(","):
+        try:
+            priorities.append(None if x == "none" else int(x))
+        except ValueError:
+            print(f"bench_scale: --realtime-priority: {x!r} is not 'none' or an integer", file=sys.stderr)
+            return 2
+        if priorities[-1] is not None and (problem := realtime_priority_problem(priorities[-1])) is not None:
+            print(f"bench_scale: --realtime-priority: {problem}", file=sys.stderr)
+            return 2
     ns = [int(x) for x in args.n.split(",") if x]
     rates = [float(x) for x in args.hil_rate_hz.split(",") if x]
     for rate in rates:
@@ -160,19 +181,24 @@ def main(argv: list[str] | None = None) -> int:
                           f"{s['fcc_cpu_us_per_vehicle_step']:>15.0f} {bound:>13.1f} {done:>5}/{n:<2} "
                           f"{s['collisions']:>10}", flush=True)  # fmt: skip
         if not args.no_realtime:
-            print(f"--realtime, {args.realtime_flight_s:g} s of flight")
-            print(f"{'N':>3} {'Hz':>4} {'missed deadlines':>16} {'late steps':>10} {'late answers':>12} "
-                  f"{'complete':>8} {'collisions':>10}")  # fmt: skip
-            for n in [int(x) for x in args.realtime_n.split(",") if x]:
-                for rate in rates:
-                    s = fly(n, False, args.realtime_flight_s + 6.0, work, rate)
-                    done = sum(v["mission_complete"] for v in s["vehicles"])
-                    late_answers = sum(v.get("late_answers", 0) for v in s["vehicles"])
-                    print(f"{n:>3} {rate:>4g} {s['missed_deadlines']:>16} {s['late_steps']:>10} {late_answers:>12} "
-                          f"{done:>5}/{n:<2} {s['collisions']:>10}", flush=True)  # fmt: skip
-                    per_vehicle = {v["sysid"]: v["missed_deadlines"] for v in s["vehicles"]}
-                    print(f"    missed deadlines per vehicle: {per_vehicle}; "
-                          f"flight RTF {s['flight_real_time_factor']}")  # fmt: skip
+            print(f"--realtime, {args.realtime_flight_s:g} s of flight (priority: the plant's SCHED_FIFO priority "
+                  "obtained / the FCCs', '-' for normal)")  # fmt: skip
+            print(f"{'N':>3} {'Hz':>4} {'priority':>8} {'missed deadlines':>16} {'late steps':>10} "
+                  f"{'late answers':>12} {'complete':>8} {'collisions':>10} {'flight RTF':>10} {'load':>5}")
+            for _ in range(args.realtime_repeats):
+                for n in [int(x) for x in args.realtime_n.split(",") if x]:
+                    for rate in rates:
+                        for prio in priorities:
+                            load = os.getloadavg()[0]
+                            s = fly(n, False, args.realtime_flight_s + 6.0, work, rate, prio)
+                            done = sum(v["mission_complete"] for v in s["vehicles"])
+                            late_answers = sum(v.get("late_answers", 0) for v in s["vehicles"])
+                            got = f"{s['realtime_priority'] or '-'}/{s['fcc_realtime_priority'] or '-'}"
+                            print(f"{n:>3} {rate:>4g} {got:>8} {s['missed_deadlines']:>16} {s['late_steps']:>10} "
+                                  f"{late_answers:>12} {done:>5}/{n:<2} {s['collisions']:>10} "
+                                  f"{s['flight_real_time_factor']:>10} {load:>5.1f}", flush=True)  # fmt: skip
+                            per_vehicle = {v["sysid"]: v["missed_deadlines"] for v in s["vehicles"]}
+                            print(f"    missed deadlines per vehicle: {per_vehicle}", flush=True)
     return 0
 
 
