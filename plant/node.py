@@ -186,12 +186,17 @@ class PlantNode:
                               sensor_params=old.sensor_params)  # fmt: skip
         self.sim.announce_reset = True
         self._restarted = True
+        start_up_late = 0
         for state in self.server.vehicles.values():
             state.last_answer = None  # an answer to the old world's clock is no answer to this one's
+            # Late answers to the thrown-away world's freewheeling samples (FCCs still starting) are not the run's.
+            start_up_late += state.late_answers
+            state.late_answers = 0
         if self.log is not None:
             self.log = TruthLog(self.log.path, self.options.truth_log_rate_hz)
         mode = "in lockstep" if self.options.lockstep else "in real time"
-        print(f"ruav-plant: every FCC answers: restarted at t=0 {mode}", flush=True)
+        print(f"ruav-plant: every FCC answers: restarted at t=0 {mode} ({start_up_late} late answers while the FCCs "
+              "started, not counted)", flush=True)  # fmt: skip
         return self.sim
 
     def resume(self, *_: object) -> None:
