@@ -162,3 +162,22 @@ def test_ruav_sim_reports_the_priorities_obtained(tmp_path: Path) -> None:
     on_disk = json.loads((out / "summary.json").read_text())
     assert (on_disk["realtime_priority"], on_disk["fcc_realtime_priority"]) == (3, 2)
     assert (out / "fcc1.log").read_text().strip().splitlines()[-1].endswith("; SCHED_FIFO priority 2")
+
+
+@pytest.mark.hil
+@pytest.mark.slow  # 22 s beside the suite; the plant's and the FCC's own no-permission tests are not slow
+def test_ruav_sim_without_permission_warns_and_records_normal_priority(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    run = subprocess.run([sys.executable, "-m", "ruav_sim", str(SCENARIOS / "paper_case1.toml"), "--realtime",
+                          "--realtime-priority", "3", "--duration-s", "10", "--out", str(out)],
+                         capture_output=True, text=True, timeout=300, preexec_fn=without_permission)  # fmt: skip
+    assert run.returncode in (0, 1), run.stderr  # 1: the mission is not complete in 10 s
+    warnings = [line for line in run.stderr.splitlines() if "--realtime-priority" in line]
+    assert warnings == ["ruav-plant: warning: --realtime-priority 3: Operation not permitted (needs root or "
+                        "CAP_SYS_NICE, or RLIMIT_RTPRIO >= the priority); running at normal priority"], run.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["realtime_priority_requested"], summary["realtime_priority"],
+            summary["fcc_realtime_priority"]) == (3, None, None)  # fmt: skip
+    assert "SCHED_FIFO priority obtained: plant none (normal), FCCs none" in run.stdout
+    fcc_log = (out / "fcc1.log").read_text()
+    assert fcc_log.count("ruav-fcc: warning: --realtime-priority 2: Operation not permitted") == 1, fcc_log
