@@ -12,7 +12,6 @@ When every candidate is in conflict, the one whose first conflict comes latest.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,12 +54,27 @@ def first_conflict_s(cand: np.ndarray, d: np.ndarray, vo: np.ndarray, e: np.ndar
     return t.min(axis=1)
 
 
+def in_conflict(v: complex, d: np.ndarray, vo: np.ndarray, e: np.ndarray, horizon_s: float) -> bool:
+    """Whether ``v`` enters some mover's E_br within ``horizon_s``: ``first_conflict_s`` of the one velocity,
+    in fewer array operations (every cycle checks its command; only a command in conflict needs the candidates).
+    With the cross term x = d x rel, the entry is at (b - sqrt(|rel|^2 e^2 - x^2)) / |rel|^2."""
+    rel = v - vo
+    q = d * rel.conj()  # b + i x: along and across the relative motion, times |rel|
+    b, x = q.real, q.imag
+    a = rel.real * rel.real + rel.imag * rel.imag
+    disc = a * (e * e) - x * x  # > 0: the line of the relative motion passes inside E_br
+    hit = (b > 0.0) & (disc > 0.0)
+    if not hit.any():
+        return False
+    return bool(np.any(b[hit] - np.sqrt(disc[hit]) < horizon_s * a[hit]))
+
+
 def clear_of_movers(v: complex, d: np.ndarray, vo: np.ndarray, e: np.ndarray, p: CrowdParams) -> complex:
     """The command ``v`` (NE as a complex), or the nearest candidate that no mover's cone holds within the
     horizon (``first_conflict_s``); all held: the one whose first conflict comes latest."""
     if d.size == 0:
         return v
-    if first_conflict_s(np.array([v]), d, vo, e)[0] >= p.horizon_s:
+    if not in_conflict(v, d, vo, e, p.horizon_s):
         return v
     if abs(v) < 1e-6:
         return v  # hovering: nothing to turn; the box method brakes or creeps
@@ -72,7 +86,3 @@ def clear_of_movers(v: complex, d: np.ndarray, vo: np.ndarray, e: np.ndarray, p:
     latest = t.max()
     return complex(cand[int(np.argmin(np.where(t >= latest - 1e-9, cost, np.inf)))])
 
-
-def horizon_reach_m(speed_m_s: float, p: CrowdParams) -> float:
-    """How far a mover can matter to the check (both moving at ``speed_m_s``, over the horizon)."""
-    return 2.0 * speed_m_s * p.horizon_s + math.ulp(1.0)

@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from fcc.avoidance.base import SAFETY_MARGIN_M, AvoidanceCommand
-from fcc.avoidance.crowd import CrowdParams, clear_of_movers, horizon_reach_m
+from fcc.avoidance.crowd import CrowdParams, clear_of_movers
 from fcc.avoidance.obstacles import ALL_SOURCES, RUAV_RADIUS_M, TRAFFIC, Obstacle, ObstacleSet
 from fcc.avoidance.stopping import StoppingParams, limit_approach
 
@@ -633,6 +633,7 @@ class SteeringAvoider:
         self._last_side, self._last_active_usec = 0, -(1 << 62)  # the side flown last, and when (side commitment)
         self._braking_since: int | None = None  # both ways blocked since (the deadlock breaker)
         self._derived: tuple[ObstacleSet, AvoidanceParams, Derived] | None = None  # of the last picture
+        self._movers: tuple[ObstacleSet, AvoidanceParams, tuple[np.ndarray, ...]] | None = None  # rule 14's
 
     @property
     def holding(self) -> tuple[int, int] | None:
@@ -697,23 +698,35 @@ class SteeringAvoider:
                          max_speed_m_s: float | None) -> AvoidanceOutput:  # fmt: skip
         """Rule 14: the command checked against every mover's collision cone at once (fcc/avoidance/crowd.py)."""
         p = self.params
-        e, _, movers = self._arrays_for(obstacles)
-        if p.crowd_horizon_s <= 0.0 or not movers.any():
+        if p.crowd_horizon_s <= 0.0:
             return out
-        if p.sources != ALL_SOURCES:
-            movers = movers & ((obstacles.source & p.sources) != 0)
+        z, vo, e, speed = self._movers_for(obstacles)
+        if not z.size:
+            return out
         v = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1])
-        d = _centers(obstacles, now_usec)[movers] - complex(position_ne_m[0], position_ne_m[1])
-        vo = obstacles.vz[movers]
-        reach = horizon_reach_m(max(abs(v), float(np.abs(vo).max(initial=0.0))), p.crowd)
-        near = np.abs(d) - e[movers] < reach
+        if now_usec != obstacles.time_usec:  # extrapolated as _centers does, to the same floats
+            z = z + vo * ((now_usec - obstacles.time_usec) * 1e-6)
+        d = z - complex(position_ne_m[0], position_ne_m[1])
+        near = np.abs(d) - e < (abs(v) + speed) * p.crowd_horizon_s  # can meet within the horizon
         if not near.any():
             return out
-        cleared = clear_of_movers(v, d[near], vo[near], e[movers][near], p.crowd)
+        cleared = clear_of_movers(v, d[near], vo[near], e[near], p.crowd)
         if cleared == v:
             return out
         cleared = _limit(cleared, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)
         return replace(out, velocity_ne_m_s=(cleared.real, cleared.imag), active=True)
+
+    def _movers_for(self, obstacles: ObstacleSet) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The movers avoided (their centers at the set's time, velocities, E_br and speeds), once per picture."""
+        got = self._movers
+        if got is None or got[0] is not obstacles or got[1] is not self.params:
+            e, _, movers = self._arrays_for(obstacles)
+            if self.params.sources != ALL_SOURCES:
+                movers = movers & ((obstacles.source & self.params.sources) != 0)
+            vo = obstacles.vz[movers]
+            got = (obstacles, self.params, (obstacles.z[movers], vo, e[movers], np.abs(vo)))
+            self._movers = got
+        return got[2]
 
     def _steer(
         self,

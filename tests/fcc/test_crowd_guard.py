@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from fcc.avoidance import RIGHT, TRAFFIC, AvoidanceParams, ObstacleSet, SteeringAvoider
-from fcc.avoidance.crowd import CrowdParams, clear_of_movers, first_conflict_s
+from fcc.avoidance.crowd import CrowdParams, clear_of_movers, first_conflict_s, in_conflict
 from fcc.fcc_params import avoider_params, make_registry
 
 P = CrowdParams()
@@ -102,3 +102,18 @@ def test_oa_crowd_t_s_sets_the_horizon_and_zero_turns_it_off() -> None:
     r.set("OA_CROWD_T_S", 0.0)
     got = avoider_params(r)
     assert isinstance(got, AvoidanceParams) and got.crowd_horizon_s == 0.0
+
+
+def test_the_one_command_check_agrees_with_the_candidates_check() -> None:
+    rng = np.random.default_rng(7)
+    agree = 0
+    for _ in range(2000):
+        n = int(rng.integers(1, 6))
+        d = rng.uniform(-20, 20, n) + 1j * rng.uniform(-20, 20, n)
+        vo = rng.uniform(-4, 4, n) + 1j * rng.uniform(-4, 4, n)
+        e = rng.uniform(1.0, 5.0, n)
+        v = complex(rng.uniform(-5, 5), rng.uniform(-5, 5))
+        slow = float(first_conflict_s(np.array([v]), d, vo, e)[0]) < P.horizon_s
+        assert in_conflict(v, d, vo, e, P.horizon_s) == slow, (v, d, vo, e)
+        agree += slow
+    assert 200 < agree < 1800  # both outcomes well represented
