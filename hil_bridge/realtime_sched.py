@@ -37,6 +37,12 @@ def realtime_priority_problem(priority: int) -> str | None:
     return None
 
 
+def realtime_flag_problem(priority: int, realtime: bool) -> str | None:
+    """Why a bench process (ruav-sim, ruav-plant) cannot take ``--realtime-priority priority``: out of range, or
+    a lockstep run (``realtime`` False), which keeps no deadlines to be early for; None when it can."""
+    return realtime_priority_problem(priority) if realtime else "needs --realtime"
+
+
 def parse_realtime_priority(text: str) -> int:
     """The flag's value as a checked priority; ValueError with a one-line reason."""
     try:

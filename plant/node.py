@@ -25,7 +25,7 @@ from hil_bridge.contract import ActuatorCommand, GpsFix
 from hil_bridge.endpoint import MavEndpoint
 from hil_bridge.lockstep import LockstepServer
 from hil_bridge.rates import DEFAULT_HIL_RATE_HZ, MAX_HIL_RATE_HZ, MIN_HIL_RATE_HZ, hil_rate_problem
-from hil_bridge.realtime_sched import apply_realtime_priority, realtime_priority_problem
+from hil_bridge.realtime_sched import apply_realtime_priority, realtime_flag_problem
 from hil_bridge.runtime import prepare_hot_loop
 from hil_bridge.serial_line import FaultPhase, LinkClosed, VirtualSerialLine, checked_schedule, parse_fault_phase
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_config
@@ -408,11 +408,11 @@ def main(argv: list[str] | None = None) -> int:
     if (problem := hil_rate_problem(args.rate_hz)) is not None:
         print(f"ruav-plant: --rate-hz: {problem}", file=sys.stderr)
         return 2
-    if args.realtime_priority is not None:
-        problem = realtime_priority_problem(args.realtime_priority) if not args.lockstep else "needs --realtime"
-        if problem is not None:
-            print(f"ruav-plant: --realtime-priority: {problem}", file=sys.stderr)
-            return 2
+    if args.realtime_priority is not None and (
+        problem := realtime_flag_problem(args.realtime_priority, realtime=not args.lockstep)
+    ):
+        print(f"ruav-plant: --realtime-priority: {problem}", file=sys.stderr)
+        return 2
     try:
         scenario: Scenario = load_scenario(args.scenario) if args.scenario else default_scenario(args.vehicles or 1)
         scenario = with_wind_flags(scenario, args.wind, args.turbulence)

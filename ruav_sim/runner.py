@@ -32,7 +32,7 @@ import gcs
 from fcc.avoidance import ALGORITHMS, DEFAULT_ALGORITHM, algorithm_code
 from hil_bridge.geo import LocalFrame
 from hil_bridge.rates import DEFAULT_HIL_RATE_HZ, MAX_HIL_RATE_HZ, MIN_HIL_RATE_HZ, hil_rate_problem
-from hil_bridge.realtime_sched import SUGGESTED_REALTIME_PRIORITY, obtained_priority, realtime_priority_problem
+from hil_bridge.realtime_sched import SUGGESTED_REALTIME_PRIORITY, obtained_priority, realtime_flag_problem
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_argv, flightgear_config
 from plant.flightgear.sender import FlightGearConfig
 from plant.scenario import ScenarioError, load_scenario, with_wind_flags
@@ -321,11 +321,11 @@ def main(argv: list[str] | None = None) -> int:
     if (problem := hil_rate_problem(args.hil_rate_hz)) is not None:
         print(f"ruav-sim: --hil-rate-hz: {problem}", file=sys.stderr)
         return 2
-    if args.realtime_priority is not None:
-        problem = realtime_priority_problem(args.realtime_priority) if not args.lockstep else "needs --realtime"
-        if problem is not None:
-            print(f"ruav-sim: --realtime-priority: {problem}", file=sys.stderr)
-            return 2
+    if args.realtime_priority is not None and (
+        problem := realtime_flag_problem(args.realtime_priority, realtime=not args.lockstep)
+    ):
+        print(f"ruav-sim: --realtime-priority: {problem}", file=sys.stderr)
+        return 2
     out = args.out or Path("out") / args.scenario.stem
     opts = SimOptions(model=args.model, lockstep=args.lockstep, duration_s=args.duration_s,
                       extra_gcs=tuple(args.gcs), avoidance=not args.no_avoidance, avoider=args.avoider,

@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 from hil_bridge.rates import DEFAULT_HIL_RATE_HZ, hil_rate_problem
-from hil_bridge.realtime_sched import realtime_priority_problem
+from hil_bridge.realtime_sched import parse_realtime_priority
 from plant.scenario import load_scenario
 from ruav_sim.inprocess import fly as fly_inprocess
 from ruav_sim.runner import SimOptions, run
@@ -138,12 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     priorities: list[int | None] = []
     for x in args.realtime_priority.split(","):
         try:
-            priorities.append(None if x == "none" else int(x))
-        except ValueError:
-            print(f"bench_scale: --realtime-priority: {x!r} is not 'none' or an integer", file=sys.stderr)
-            return 2
-        if priorities[-1] is not None and (problem := realtime_priority_problem(priorities[-1])) is not None:
-            print(f"bench_scale: --realtime-priority: {problem}", file=sys.stderr)
+            priorities.append(None if x == "none" else parse_realtime_priority(x))
+        except ValueError as exc:
+            print(f"bench_scale: --realtime-priority: {exc} (give 'none' or 1..99)", file=sys.stderr)
             return 2
     ns = [int(x) for x in args.n.split(",") if x]
     rates = [float(x) for x in args.hil_rate_hz.split(",") if x]

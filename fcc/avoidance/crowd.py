@@ -38,31 +38,31 @@ def _candidates(v: complex, p: CrowdParams) -> tuple[np.ndarray, np.ndarray]:
     return cand, cost + np.where(left, p.left_penalty_m_s, 0.0)
 
 
+def _entry(rel: np.ndarray, d: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The entry into E_br of the relative motion ``rel`` from ``d`` (the mover's center relative to the vehicle):
+    b = d . rel (> 0 while closing), disc = |rel|^2 e^2 - (d x rel)^2 (> 0: the line passes inside E_br) and
+    a = |rel|^2; the entry is at (b - sqrt(disc)) / a, negative when already inside."""
+    q = d * rel.conj()  # b + i (d x rel)
+    b, x = q.real, q.imag
+    a = rel.real * rel.real + rel.imag * rel.imag
+    return b, a * (e * e) - x * x, a
+
+
 def first_conflict_s(cand: np.ndarray, d: np.ndarray, vo: np.ndarray, e: np.ndarray) -> np.ndarray:
     """Per candidate velocity, when it first enters any mover's E_br (inf: never). d: the movers' centers relative
     to the vehicle, vo: their velocities, e: their E_br. Already inside one: 0 while closing on it, else never."""
-    rel = cand[:, None] - vo[None, :]  # the vehicle's motion relative to each mover
-    b = (d[None, :] * rel.conj()).real  # d . rel: > 0 while closing
-    a = np.abs(rel) ** 2
-    c = np.abs(d) ** 2 - e * e  # < 0: inside
-    disc = b * b - a * c
+    b, disc, a = _entry(cand[:, None] - vo[None, :], d[None, :], e[None, :])
+    hit = (b > 0.0) & (disc > 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (b - np.sqrt(np.maximum(disc, 0.0))) / a
-    hit = (disc > 0.0) & (b > 0.0) & (a > 1e-12)
-    t = np.where(hit, np.maximum(t, 0.0), np.inf)
-    t = np.where(c[None, :] < 0.0, np.where(b > 0.0, 0.0, np.inf), t)
+        t = np.where(hit, np.maximum((b - np.sqrt(np.maximum(disc, 0.0))) / a, 0.0), np.inf)
     return t.min(axis=1)
 
 
 def in_conflict(v: complex, d: np.ndarray, vo: np.ndarray, e: np.ndarray, horizon_s: float) -> bool:
-    """Whether ``v`` enters some mover's E_br within ``horizon_s``: ``first_conflict_s`` of the one velocity,
-    in fewer array operations (every cycle checks its command; only a command in conflict needs the candidates).
-    With the cross term x = d x rel, the entry is at (b - sqrt(|rel|^2 e^2 - x^2)) / |rel|^2."""
-    rel = v - vo
-    q = d * rel.conj()  # b + i x: along and across the relative motion, times |rel|
-    b, x = q.real, q.imag
-    a = rel.real * rel.real + rel.imag * rel.imag
-    disc = a * (e * e) - x * x  # > 0: the line of the relative motion passes inside E_br
+    """Whether ``v`` enters some mover's E_br within ``horizon_s`` (``first_conflict_s`` of the one velocity, with
+    no division and stopping early: every cycle checks its command, and only a command in conflict needs the
+    candidates)."""
+    b, disc, a = _entry(v - vo, d, e)
     hit = (b > 0.0) & (disc > 0.0)
     if not hit.any():
         return False
