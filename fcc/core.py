@@ -10,17 +10,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from fcc.avoidance import (
     KNOWN,
     SENSED,
     TRAFFIC,
     ObstacleSet,
     ScanTracker,
+    SteeringAvoider,
     TrafficTable,
     fuse,
     make_avoider,
     obstacles_from_fence,
 )
+from fcc.avoidance.crowd import CrowdParams, clear_of_movers
 from fcc.commander import Commander, CommanderParams, CommandResult, FlightMode
 from fcc.control.controller import HeliController
 from fcc.control.setpoint import Actuators, ControlSetpoint, carried
@@ -273,15 +277,20 @@ class FlightComputer:
 
 
 def exercise_kernels() -> None:
-    """The estimator's and the controller's numba kernels called once each, through the real code paths, so with
-    the argument types the cycles pass (another type would compile again): they are compiled, or loaded from
-    numba's cache, now (``fcc.node.warm_up_kernels``)."""
+    """The estimator's, the controller's and the movers' guard's numba kernels called once each, through the real
+    code paths, so with the argument types the cycles pass (another type would compile again): they are compiled,
+    or loaded from numba's cache, now (``fcc.node.warm_up_kernels``)."""
     est = Estimator()
     for k in range(2):  # the second sample is the first with a time step: the kernel's call
         est.on_sensor(SensorSample(k * 4000, (0.0, 0.0, -9.80665), (0.0, 0.0, 0.0), (0.2, 0.0, 0.4), 1013.25, 0.0,
                                    15.0))  # fmt: skip
     nav = NavState(0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     HeliController().update(nav, ControlSetpoint(), 0.004)
+    # the steering behaviours' scans and guards: a pole and a RUAV dead ahead, so every kernel runs
+    picture = ObstacleSet.build([(12.0, 0.0), (9.0, 2.0)], [1.0, 0.775], [(0.0, 0.0), (-4.0, 0.0)], [KNOWN, TRAFFIC])
+    for obstacles in (picture, ObstacleSet.build([(12.0, 0.0)], [1.0])):
+        SteeringAvoider().update((0.0, 0.0), (4.0, 0.0), (4.0, 0.0), obstacles, 0, 5.0, (40.0, 0.0))
+    clear_of_movers(4 + 0j, np.array([10 + 0j]), np.array([-4 + 0j]), np.array([3.15]), CrowdParams(), 4 + 0j)
 
 
 def _scan_ok(scan: ObstacleScan) -> bool:

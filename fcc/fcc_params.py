@@ -83,7 +83,7 @@ SPECS: tuple[ParamSpec, ...] = (
               integer=True),  # fmt: skip
     ParamSpec("OA_MOVER_M", _A.mover_margin_m, 0.0, 5.0, "m", "extra waypoint margin around a mover"),
     ParamSpec("OA_TURN_ACC", _A.turn_accel_m_s2, 0.5, 10.0, "m/s/s",
-              "acceleration a turn onto the desired velocity is predicted with"),  # fmt: skip
+              "acceleration a turn is predicted with (onto the desired velocity; onto a guarded command)"),  # fmt: skip
     ParamSpec("OA_CROWD_FRAC", _A.crowd_speed_fraction, 0.1, 1.0, "",
               "right of way held through other RUAVs: at most this share of the speed"),  # fmt: skip
     ParamSpec("OA_CROWD_T_S", _A.crowd_horizon_s, 0.0, 10.0, "s",

@@ -8,13 +8,28 @@ velocity obstacle of Fiorini and Shiller, truncated at the horizon). A command i
 unchanged. Otherwise the nearest candidate that is in conflict with none is flown: the command turned by steps
 of ``turn_step_deg`` (right before left: the way every RUAV gives way, rule 1) and slowed by steps of a quarter.
 When every candidate is in conflict, the one whose first conflict comes latest.
+
+The vehicle does not fly a command at once: its velocity turns toward it at about ``accel_m_s2`` (OA_TURN_ACC),
+and a turn of 90 deg at 5 m/s takes 2.4 s, most of the horizon. So the path checked is the one flown from the
+velocity now (rule 15): the turn, then the command held. With ``accel_m_s2`` infinite, or no velocity given, it
+is the straight velocity obstacle.
+
+The checks run once per FCC cycle over every mover, and the candidates' over 77 commands, so they are numba
+kernels over plain floats (as the estimator's: fcc/estimation/kernels.py); ``py_func`` gives the same floats.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
+
+from fcc.avoidance.kernels import norm
+
+# One straight piece of the path flown: start time (s), start point (n, e; m), velocity (n, e; m/s), duration (s).
+Piece = tuple[float, float, float, float, float, float]
 
 
 @dataclass(frozen=True, slots=True)
@@ -23,66 +38,184 @@ class CrowdParams:
     turn_step_deg: float = 10.0  # the candidates' spacing in direction
     max_turn_deg: float = 90.0  # the farthest a candidate turns off the command
     left_penalty_m_s: float = 0.2  # a turn left counts this much farther than the same turn right
+    accel_m_s2: float = 3.0  # how fast the vehicle's velocity turns toward a command (OA_TURN_ACC); inf: at once
 
 
-def _candidates(v: complex, p: CrowdParams) -> tuple[np.ndarray, np.ndarray]:
-    """Candidate velocities around ``v`` (turned, slowed) and what each costs: its distance from v, plus the
-    penalty for turning left."""
-    steps = int(p.max_turn_deg // p.turn_step_deg)
-    angles = np.radians(p.turn_step_deg) * np.arange(-steps, steps + 1)
-    turned = v * np.exp(1j * angles)  # NE as n + i e: a positive angle turns right
-    fractions = np.array([1.0, 0.75, 0.5, 0.25])
-    cand = np.concatenate([(turned[None, :] * fractions[:, None]).ravel(), [0j]])
-    cost = np.abs(cand - v)
-    left = np.concatenate([np.tile(angles < 0.0, fractions.size), [False]])
-    return cand, cost + np.where(left, p.left_penalty_m_s, 0.0)
+@njit(cache=True)
+def _pieces(cn: float, ce: float, v0n: float, v0e: float, horizon_s: float, accel_m_s2: float,
+            ) -> tuple[Piece, Piece, Piece]:  # fmt: skip
+    """The path flown under the command (cn, ce) from the velocity (v0n, v0e) (NaN: none given): two chords of
+    the turn's parabola p(t) = v0 t + dv t^2 / (2 T) (within |dv|^2 / (32 a) of it), then on at the velocity
+    reached by the horizon. Without a turn, the first two pieces last 0 s."""
+    if math.isnan(v0n) or math.isinf(accel_m_s2):
+        v0n, v0e = cn, ce
+    dvn, dve = cn - v0n, ce - v0e
+    full = norm(dvn, dve) / accel_m_s2  # how long the whole change takes
+    turn = full if full < horizon_s else horizon_s
+    frac = turn / full if full > 0.0 else 1.0  # the share of dv reached by then
+    half = 0.5 * turn
+    u1n, u1e = v0n + dvn * (0.25 * frac), v0e + dve * (0.25 * frac)  # the mean velocity up to turn / 2
+    u2n, u2e = v0n + dvn * (0.75 * frac), v0e + dve * (0.75 * frac)  # and from there to the turn's end
+    p1n, p1e = u1n * half, u1e * half
+    return (
+        (0.0, 0.0, 0.0, u1n, u1e, half),
+        (half, p1n, p1e, u2n, u2e, half),
+        (turn, p1n + u2n * half, p1e + u2e * half, v0n + dvn * frac, v0e + dve * frac, math.inf),
+    )
 
 
-def _entry(rel: np.ndarray, d: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The entry into E_br of the relative motion ``rel`` from ``d`` (the mover's center relative to the vehicle):
-    b = d . rel (> 0 while closing), disc = |rel|^2 e^2 - (d x rel)^2 (> 0: the line passes inside E_br) and
-    a = |rel|^2; the entry is at (b - sqrt(disc)) / a, negative when already inside."""
-    q = d * rel.conj()  # b + i (d x rel)
-    b, x = q.real, q.imag
-    a = rel.real * rel.real + rel.imag * rel.imag
-    return b, a * (e * e) - x * x, a
+@njit(cache=True)
+def _first_conflict(cn: float, ce: float, v0n: float, v0e: float, d: np.ndarray, vo: np.ndarray, e: np.ndarray,
+                    horizon_s: float, accel_m_s2: float, stop_before_s: float) -> float:  # fmt: skip
+    """When the path flown under the command (``_pieces``) first enters a mover's E_br (inf: never), or, as soon
+    as one is found earlier than ``stop_before_s``, that one. d: the movers' centers relative to the vehicle,
+    vo: their velocities (complex n + i e), e: their E_br. Already inside one: 0 while closing on it, else never.
+
+    Per piece, relative to the mover: b = d . rel (> 0 while closing), x = d x rel, a = |rel|^2; the line passes
+    inside E_br when a e^2 - x^2 > 0, entering at (b - sqrt(a e^2 - x^2)) / a."""
+    best = math.inf
+    for t0, pn, pe, un, ue, dur in _pieces(cn, ce, v0n, v0e, horizon_s, accel_m_s2):
+        if dur <= 0.0 or t0 >= best:
+            continue
+        for k in range(d.size):
+            von, voe = vo[k].real, vo[k].imag
+            dn, de = d[k].real + von * t0 - pn, d[k].imag + voe * t0 - pe  # the mover from the piece's start
+            rn, re = un - von, ue - voe
+            b = dn * rn + de * re
+            x = de * rn - dn * re
+            a = rn * rn + re * re
+            disc = a * (e[k] * e[k]) - x * x
+            if b > 0.0 and disc > 0.0:
+                t = (b - math.sqrt(disc)) / a
+                t = t if t > 0.0 else 0.0
+                if t < dur and t0 + t < best:
+                    best = t0 + t
+                    if best < stop_before_s:
+                        return best
+    return best
 
 
-def first_conflict_s(cand: np.ndarray, d: np.ndarray, vo: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """Per candidate velocity, when it first enters any mover's E_br (inf: never). d: the movers' centers relative
-    to the vehicle, vo: their velocities, e: their E_br. Already inside one: 0 while closing on it, else never."""
-    b, disc, a = _entry(cand[:, None] - vo[None, :], d[None, :], e[None, :])
-    hit = (b > 0.0) & (disc > 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(hit, np.maximum((b - np.sqrt(np.maximum(disc, 0.0))) / a, 0.0), np.inf)
-    return t.min(axis=1)
+@njit(cache=True)
+def _clear(vn: float, ve: float, v0n: float, v0e: float, d: np.ndarray, vo: np.ndarray, e: np.ndarray,
+           horizon_s: float, accel_m_s2: float, turn_step_deg: float, max_turn_deg: float,
+           left_penalty_m_s: float) -> tuple[float, float]:  # fmt: skip
+    """``clear_of_movers`` over floats: the candidates in order of cost (distance from the command, plus the
+    penalty for a left turn; ties: the lower index), the first free one; none free: the latest conflict."""
+    steps = int(max_turn_deg // turn_step_deg)
+    n_turn = 2 * steps + 1
+    count = 4 * n_turn + 1
+    cand_n, cand_e, cost = np.zeros(count), np.zeros(count), np.zeros(count)
+    i = 0
+    for fraction in (1.0, 0.75, 0.5, 0.25):
+        for j in range(-steps, steps + 1):
+            ang = math.radians(turn_step_deg) * j  # NE as n + i e: a positive angle turns right
+            c, s = math.cos(ang), math.sin(ang)
+            cand_n[i] = (vn * c - ve * s) * fraction
+            cand_e[i] = (vn * s + ve * c) * fraction
+            dn, de = cand_n[i] - vn, cand_e[i] - ve
+            cost[i] = norm(dn, de) + (left_penalty_m_s if j < 0 else 0.0)
+            i += 1
+    cost[count - 1] = norm(vn, ve)  # the last candidate: hover
+    order = np.argsort(cost, kind="mergesort")
+    for k in order:
+        if _first_conflict(cand_n[k], cand_e[k], v0n, v0e, d, vo, e, horizon_s, accel_m_s2, horizon_s) >= horizon_s:
+            return cand_n[k], cand_e[k]
+    latest, pick = -1.0, -1
+    when = np.empty(count)
+    for k in range(count):
+        when[k] = _first_conflict(cand_n[k], cand_e[k], v0n, v0e, d, vo, e, horizon_s, accel_m_s2, -math.inf)
+        latest = when[k] if when[k] > latest else latest
+    for k in order:
+        if when[k] >= latest - 1e-9:
+            pick = k
+            break
+    return cand_n[pick], cand_e[pick]
 
 
-def in_conflict(v: complex, d: np.ndarray, vo: np.ndarray, e: np.ndarray, horizon_s: float) -> bool:
-    """Whether ``v`` enters some mover's E_br within ``horizon_s`` (``first_conflict_s`` of the one velocity, with
-    no division and stopping early: every cycle checks its command, and only a command in conflict needs the
-    candidates)."""
-    b, disc, a = _entry(v - vo, d, e)
-    hit = (b > 0.0) & (disc > 0.0)
-    if not hit.any():
-        return False
-    return bool(np.any(b[hit] - np.sqrt(disc[hit]) < horizon_s * a[hit]))
+@njit(cache=True)
+def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.ndarray, e: np.ndarray,
+           speed: np.ndarray, zs: np.ndarray, es: np.ndarray, dt_s: float, pn: float, pe: float, horizon_s: float,
+           accel_m_s2: float, turn_step_deg: float, max_turn_deg: float,
+           left_penalty_m_s: float) -> tuple[float, float]:  # fmt: skip
+    """``guard_command`` over floats: the obstacles that can meet the vehicle within the horizon, the check of
+    the command against the movers, and when it is in conflict, the candidates (``_clear``) against both."""
+    reach = max(norm(vn, ve), norm(v0n, v0e))
+    near = np.empty(z.size + zs.size, np.int64)
+    m = 0
+    for k in range(z.size):
+        dn, de = z[k].real + vo[k].real * dt_s - pn, z[k].imag + vo[k].imag * dt_s - pe
+        if norm(dn, de) - e[k] < (reach + speed[k]) * horizon_s:
+            near[m] = k
+            m += 1
+    if m == 0:
+        return vn, ve
+    movers = m
+    for k in range(zs.size):
+        if norm(zs[k].real - pn, zs[k].imag - pe) - es[k] < reach * horizon_s:
+            near[m] = z.size + k
+            m += 1
+    d, vs, ee = np.empty(m, np.complex128), np.zeros(m, np.complex128), np.empty(m)
+    for i in range(m):
+        k = near[i]
+        if k < z.size:
+            d[i] = complex(z[k].real + vo[k].real * dt_s - pn, z[k].imag + vo[k].imag * dt_s - pe)
+            vs[i], ee[i] = vo[k], e[k]
+        else:
+            d[i], ee[i] = complex(zs[k - z.size].real - pn, zs[k - z.size].imag - pe), es[k - z.size]
+    if _first_conflict(vn, ve, v0n, v0e, d[:movers], vs[:movers], ee[:movers], horizon_s, accel_m_s2,
+                       horizon_s) >= horizon_s:  # fmt: skip
+        return vn, ve
+    if norm(vn, ve) < 1e-6:
+        return vn, ve  # hovering: nothing to turn; the box method brakes or creeps
+    return _clear(vn, ve, v0n, v0e, d, vs, ee, horizon_s, accel_m_s2, turn_step_deg, max_turn_deg, left_penalty_m_s)
 
 
-def clear_of_movers(v: complex, d: np.ndarray, vo: np.ndarray, e: np.ndarray, p: CrowdParams) -> complex:
-    """The command ``v`` (NE as a complex), or the nearest candidate that no mover's cone holds within the
-    horizon (``first_conflict_s``); all held: the one whose first conflict comes latest."""
-    if d.size == 0:
-        return v
-    if not in_conflict(v, d, vo, e, p.horizon_s):
+def guard_command(v: complex, v0: complex, movers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                  statics: tuple[np.ndarray, np.ndarray], dt_s: float, position: complex,
+                  p: CrowdParams) -> complex:  # fmt: skip
+    """Rules 14-16 in one call per FCC cycle. ``movers``: centers at the picture's time, velocities, E_br and
+    speeds, moved on by ``dt_s`` to now; ``statics``: the static obstacles' centers and E_br. Those that can
+    meet the vehicle at ``position`` within the horizon are kept; the command ``v`` is checked against the
+    movers along the path flown from the velocity ``v0``, and when it is in conflict, replaced by the nearest
+    candidate that enters no mover's E_br and no static one's (``clear_of_movers``): a turn away from a RUAV must
+    not be a turn into a pole (rule 16)."""
+    z, vo, e, speed = movers
+    n, e_ = _guard(v.real, v.imag, v0.real, v0.imag, z, vo, e, speed, statics[0], statics[1], dt_s, position.real,
+                   position.imag, p.horizon_s, p.accel_m_s2, p.turn_step_deg, p.max_turn_deg,
+                   p.left_penalty_m_s)  # fmt: skip
+    return complex(n, e_)
+
+
+def _v0(v0: complex | None) -> tuple[float, float]:
+    return (math.nan, math.nan) if v0 is None else (v0.real, v0.imag)
+
+
+def first_conflict_s(cand: np.ndarray, d: np.ndarray, vo: np.ndarray, e: np.ndarray, v0: complex | None = None,
+                     p: CrowdParams = CrowdParams()) -> np.ndarray:  # fmt: skip
+    """Per candidate command (complex NE), when the path flown from the velocity ``v0`` first enters any mover's
+    E_br (inf: never); d, vo, e as in ``_first_conflict``."""
+    d, vo, e = np.asarray(d, complex), np.asarray(vo, complex), np.asarray(e, float)
+    v0n, v0e = _v0(v0)
+    return np.array([_first_conflict(c.real, c.imag, v0n, v0e, d, vo, e, p.horizon_s, p.accel_m_s2, -math.inf)
+                     for c in np.asarray(cand, complex)])  # fmt: skip
+
+
+def in_conflict(v: complex, d: np.ndarray, vo: np.ndarray, e: np.ndarray, v0: complex | None = None,
+                p: CrowdParams = CrowdParams()) -> bool:  # fmt: skip
+    """Whether the command ``v`` enters some mover's E_br within the horizon (stopping at the first such)."""
+    v0n, v0e = _v0(v0)
+    return _first_conflict(v.real, v.imag, v0n, v0e, d, vo, e, p.horizon_s, p.accel_m_s2, p.horizon_s) < p.horizon_s
+
+
+def clear_of_movers(v: complex, d: np.ndarray, vo: np.ndarray, e: np.ndarray, p: CrowdParams,
+                    v0: complex | None = None) -> complex:  # fmt: skip
+    """The command ``v`` (NE as a complex), or the nearest candidate whose path from the velocity ``v0`` no
+    mover's cone holds within the horizon; all held: the one whose first conflict comes latest."""
+    if d.size == 0 or not in_conflict(v, d, vo, e, v0, p):
         return v
     if abs(v) < 1e-6:
         return v  # hovering: nothing to turn; the box method brakes or creeps
-    cand, cost = _candidates(v, p)
-    t = first_conflict_s(cand, d, vo, e)
-    free = t >= p.horizon_s
-    if free.any():
-        return complex(cand[int(np.argmin(np.where(free, cost, np.inf)))])
-    latest = t.max()
-    return complex(cand[int(np.argmin(np.where(t >= latest - 1e-9, cost, np.inf)))])
-
+    v0n, v0e = _v0(v0)
+    n, e_ = _clear(v.real, v.imag, v0n, v0e, d, vo, e, p.horizon_s, p.accel_m_s2, p.turn_step_deg, p.max_turn_deg,
+                   p.left_penalty_m_s)  # fmt: skip
+    return complex(n, e_)

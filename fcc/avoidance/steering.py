@@ -27,7 +27,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from fcc.avoidance.base import SAFETY_MARGIN_M, AvoidanceCommand
-from fcc.avoidance.crowd import CrowdParams, clear_of_movers
+from fcc.avoidance.crowd import CrowdParams, guard_command
+from fcc.avoidance.kernels import closest_threat, first_blocker
 from fcc.avoidance.obstacles import ALL_SOURCES, RUAV_RADIUS_M, TRAFFIC, Obstacle, ObstacleSet
 from fcc.avoidance.stopping import StoppingParams, limit_approach
 
@@ -86,7 +87,7 @@ class AvoidanceParams:
 
     @property
     def crowd(self) -> CrowdParams:
-        return CrowdParams(horizon_s=self.crowd_horizon_s)
+        return CrowdParams(horizon_s=self.crowd_horizon_s, accel_m_s2=self.turn_accel_m_s2)
 
 
 DEFAULT_PARAMS = AvoidanceParams()
@@ -174,52 +175,18 @@ def _detect_core(
     obstacles: ObstacleSet, p: AvoidanceParams, w: complex, d: np.ndarray, exclude: int, derived: Derived,
     reach_m: float = math.inf, w_movers: complex | None = None,
 ) -> int:
-    """The index of the closest threat (ODA steps 1-6) for own velocity w and relative positions d, or -1.
+    """The index of the closest threat (ODA steps 1-6) for own velocity w and relative positions d, or -1
+    (fcc/avoidance/kernels.py: ``closest_threat``).
 
     ``reach_m``: a static obstacle whose x_ip lies beyond it (the goal's distance) is no threat to this leg.
     ``w_movers``: the own velocity of the movers' boxes when it is not w."""
     e, r_lmin, movers = derived
-    if not obstacles.moving:  # one box, along the vehicle's own velocity
-        s = abs(w)
-        if s == 0.0:
-            return -1
-        loc = d * (w.conjugate() / s)  # C_x + i C_y
-        ly = loc.imag
-        mask = loc.real >= 0.0
-        mask &= np.abs(ly) < e
-        mask &= np.abs(d) < r_lmin + p.look_ahead_s * s  # within l_d + r
-        scale = None
-    else:  # a box per obstacle, along the velocity relative to it (for a static one: the vehicle's own)
-        own = w.conjugate() if w_movers is None else np.where(movers, w_movers.conjugate(), w.conjugate())
-        rvc = own - obstacles.vconj  # conj(v_rel)
-        rs = np.abs(rvc)
-        loc = d * rvc  # |v_rel| (C_x + i C_y)
-        ly = loc.imag
-        mask = loc.real >= 0.0
-        mask &= np.abs(ly) < e * rs
-        mask &= np.abs(d) < r_lmin + p.look_ahead_s * rs
-        scale = rs
-    if p.sources != ALL_SOURCES:
-        mask &= (obstacles.source & p.sources) != 0
-    if exclude >= 0:
-        mask[exclude] = False
-    idx = mask.nonzero()[0]
-    if idx.size <= 1 and reach_m == math.inf:
-        return int(idx[0]) if idx.size else -1
-    if not idx.size:
-        return -1
-    cx, cy, ek = loc.real[idx], ly[idx], e[idx]
-    if scale is not None:
-        si = scale[idx]
-        cx, cy = cx / si, cy / si
-    h = np.sqrt(ek * ek - cy * cy)
-    x_ip = np.where(cx - h > 0.0, cx - h, cx + h)  # step 5: where the center line enters the expanded circle
-    if reach_m != math.inf:
-        near = (x_ip <= reach_m) | movers[idx]
-        if not near.any():
-            return -1
-        idx, x_ip = idx[near], x_ip[near]
-    return int(idx[int(np.argmin(x_ip))])
+    s = abs(w)
+    u = w.conjugate() / s if s > 0.0 else 0j  # the static picture's one box
+    wm = w if w_movers is None else w_movers
+    return closest_threat(d, obstacles.vconj, e, r_lmin, movers, obstacles.source, p.sources, exclude,
+                          obstacles.moving, w.real, w.imag, wm.real, wm.imag, u.real, u.imag, p.look_ahead_s,
+                          reach_m)  # fmt: skip
 
 
 def _natural_side(cy: float, e_br: float, vo: complex, w: complex, p: AvoidanceParams) -> int:
@@ -397,28 +364,14 @@ def _path_blocked(
 def _first_blocker(
     obstacles: ObstacleSet, p: AvoidanceParams, d: np.ndarray, seg: complex, speed: float, exclude: int, e: np.ndarray
 ) -> int:
-    """The obstacle whose E_br the straight path ``seg`` meets first (nearest closest approach along it), or -1."""
+    """The obstacle whose E_br the straight path ``seg`` meets first (nearest closest approach along it), or -1
+    (fcc/avoidance/kernels.py: ``first_blocker``)."""
     length = abs(seg)
     if length < 1e-6:
         return -1
-    if obstacles.moving:  # each obstacle's frame: the path relative to it, rotated onto its x axis
-        rel = seg - obstacles.vz * (length / max(speed, p.hover_speed_m_s))
-        rl = np.abs(rel)
-        q = d * rel.conj()
-        q /= np.maximum(rl, 1e-9)
-        t = np.minimum(np.maximum(q.real, 0.0), rl)
-    else:
-        q = d * (seg.conjugate() / length)
-        t = np.minimum(np.maximum(q.real, 0.0), length)
-    blocked = np.abs(q - t) < e  # the closest point of the segment is inside E_br
-    if p.sources != ALL_SOURCES:
-        blocked &= (obstacles.source & p.sources) != 0
-    if exclude >= 0:
-        blocked[exclude] = False
-    idx = blocked.nonzero()[0]
-    if idx.size <= 1:
-        return int(idx[0]) if idx.size else -1
-    return int(idx[int(np.argmin(t[idx]))])
+    u = seg.conjugate() / length
+    return first_blocker(d, obstacles.vz, e, obstacles.source, p.sources, exclude, obstacles.moving, seg.real,
+                         seg.imag, length, length / max(speed, p.hover_speed_m_s), u.real, u.imag)  # fmt: skip
 
 
 def path_clear(
@@ -633,7 +586,8 @@ class SteeringAvoider:
         self._last_side, self._last_active_usec = 0, -(1 << 62)  # the side flown last, and when (side commitment)
         self._braking_since: int | None = None  # both ways blocked since (the deadlock breaker)
         self._derived: tuple[ObstacleSet, AvoidanceParams, Derived] | None = None  # of the last picture
-        self._movers: tuple[ObstacleSet, AvoidanceParams, tuple[np.ndarray, ...]] | None = None  # rule 14's
+        self._movers: tuple[ObstacleSet, AvoidanceParams, tuple[tuple[np.ndarray, ...], ...]] | None = None  # 14-16
+        self._statics: tuple[ObstacleSet, AvoidanceParams, tuple[np.ndarray, ...]] | None = None  # rule 12's
 
     @property
     def holding(self) -> tuple[int, int] | None:
@@ -681,50 +635,58 @@ class SteeringAvoider:
         p = self.params
         if p.paper or not p.enabled or len(obstacles) == 0 or out.braking:
             return out
-        out = self._clear_of_movers(out, position_ne_m, obstacles, now_usec, max_speed_m_s)
-        still = ~self._arrays_for(obstacles)[2]  # the static obstacles: a mover's box already sees it coming
-        if not still.any():
+        out = self._clear_of_movers(out, position_ne_m, velocity_ne_m_s, obstacles, now_usec, max_speed_m_s)
+        z, radii, still = self._statics_for(obstacles)  # a mover's box already sees it coming
+        if not z.size:
             return out
-        v = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1])
-        d = obstacles.z[still] - complex(position_ne_m[0], position_ne_m[1])
-        guarded = limit_approach(v, d, obstacles.radii_m[still], np.zeros(d.shape, complex), p.vehicle_radius_m,
-                                 p.stopping, complex(velocity_ne_m_s[0], velocity_ne_m_s[1]))  # fmt: skip
+        v, v0 = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1]), complex(*velocity_ne_m_s)
+        guarded = limit_approach(v, z - complex(*position_ne_m), radii, still, p.vehicle_radius_m, p.stopping, v0)
         if guarded == v:
             return out
         guarded = _limit(guarded, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)
         return replace(out, velocity_ne_m_s=(guarded.real, guarded.imag), active=True)
 
-    def _clear_of_movers(self, out: AvoidanceOutput, position_ne_m: NE, obstacles: ObstacleSet, now_usec: int,
-                         max_speed_m_s: float | None) -> AvoidanceOutput:  # fmt: skip
-        """Rule 14: the command checked against every mover's collision cone at once (fcc/avoidance/crowd.py)."""
+    def _clear_of_movers(self, out: AvoidanceOutput, position_ne_m: NE, velocity_ne_m_s: NE, obstacles: ObstacleSet,
+                         now_usec: int, max_speed_m_s: float | None) -> AvoidanceOutput:  # fmt: skip
+        """Rule 14: the command checked against every mover's collision cone at once, along the path the vehicle
+        flies from its velocity now (rule 15; fcc/avoidance/crowd.py)."""
         p = self.params
         if p.crowd_horizon_s <= 0.0:
             return out
-        z, vo, e, speed = self._movers_for(obstacles)
-        if not z.size:
+        movers, statics = self._movers_for(obstacles)
+        if not movers[0].size:
             return out
         v = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1])
-        if now_usec != obstacles.time_usec:  # extrapolated as _centers does, to the same floats
-            z = z + vo * ((now_usec - obstacles.time_usec) * 1e-6)
-        d = z - complex(position_ne_m[0], position_ne_m[1])
-        near = np.abs(d) - e < (abs(v) + speed) * p.crowd_horizon_s  # can meet within the horizon
-        if not near.any():
-            return out
-        cleared = clear_of_movers(v, d[near], vo[near], e[near], p.crowd)
+        dt_s = (now_usec - obstacles.time_usec) * 1e-6  # the movers moved on to now, as _centers does
+        cleared = guard_command(v, complex(*velocity_ne_m_s), movers, statics, dt_s, complex(*position_ne_m),
+                                p.crowd)  # fmt: skip
         if cleared == v:
             return out
         cleared = _limit(cleared, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)
         return replace(out, velocity_ne_m_s=(cleared.real, cleared.imag), active=True)
 
-    def _movers_for(self, obstacles: ObstacleSet) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The movers avoided (their centers at the set's time, velocities, E_br and speeds), once per picture."""
+    def _statics_for(self, obstacles: ObstacleSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The static obstacles (centers, radii, zero velocities) for rule 12's guard, once per picture."""
+        got = self._statics
+        if got is None or got[0] is not obstacles or got[1] is not self.params:
+            still = ~self._arrays_for(obstacles)[2]
+            z = obstacles.z[still]
+            got = (obstacles, self.params, (z, obstacles.radii_m[still], np.zeros(z.shape, complex)))
+            self._statics = got
+        return got[2]
+
+    def _movers_for(self, obstacles: ObstacleSet) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+        """The obstacles avoided, for rules 14-16, once per picture: the movers (centers at the set's time,
+        velocities, E_br, speeds) and the static ones (centers, E_br)."""
         got = self._movers
         if got is None or got[0] is not obstacles or got[1] is not self.params:
             e, _, movers = self._arrays_for(obstacles)
-            if self.params.sources != ALL_SOURCES:
-                movers = movers & ((obstacles.source & self.params.sources) != 0)
+            avoided = (obstacles.source & self.params.sources) != 0
+            still = ~movers & avoided
+            movers = movers & avoided
             vo = obstacles.vz[movers]
-            got = (obstacles, self.params, (obstacles.z[movers], vo, e[movers], np.abs(vo)))
+            got = (obstacles, self.params, ((obstacles.z[movers], vo, e[movers], np.abs(vo)),
+                                            (obstacles.z[still], e[still])))  # fmt: skip
             self._movers = got
         return got[2]
 

@@ -16,6 +16,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
+
+from fcc.avoidance.kernels import norm
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,22 +48,42 @@ def limit_approach(v: complex, d: np.ndarray, radii_m: np.ndarray, velocities: n
     """
     if d.size == 0:
         return v
-    dist = np.abs(d)
-    gap = dist - radii_m - (vehicle_radius_m + p.clearance_m)
-    speed = max(abs(v), abs(velocity_now)) + np.abs(velocities)  # the fastest approach each obstacle could see
-    near = np.flatnonzero(gap < reach_m(float(speed.max()), p))
-    if near.size == 0:
-        return v
-    for i in near[np.argsort(gap[near])].tolist():
-        di = complex(d[i])
-        r = abs(di)
+    n, e = _limit_approach(v.real, v.imag, d, radii_m, velocities, vehicle_radius_m, p.brake_accel_m_s2,
+                           p.reaction_s, p.clearance_m, velocity_now.real, velocity_now.imag)  # fmt: skip
+    return complex(n, e)
+
+
+@njit(cache=True)
+def _stopping_speed(gap_m: float, brake: float, reaction: float) -> float:
+    at = brake * reaction
+    return math.sqrt(at * at + 2.0 * brake * max(gap_m, 0.0)) - at
+
+
+@njit(cache=True)
+def _limit_approach(v_n: float, v_e: float, d: np.ndarray, radii_m: np.ndarray, velocities: np.ndarray,
+                    vehicle_radius_m: float, brake: float, reaction: float, clearance_m: float, now_n: float,
+                    now_e: float) -> tuple[float, float]:  # fmt: skip
+    """``limit_approach`` over floats (a kernel: it runs every cycle over every static obstacle)."""
+    n = d.size
+    gap = np.empty(n)
+    own = max(norm(v_n, v_e), norm(now_n, now_e))
+    fastest = 0.0  # the fastest approach any obstacle could see
+    for k in range(n):
+        gap[k] = norm(d[k].real, d[k].imag) - radii_m[k] - (vehicle_radius_m + clearance_m)
+        fastest = max(fastest, own + norm(velocities[k].real, velocities[k].imag))
+    reach = fastest * reaction + fastest * fastest / (2.0 * brake)
+    near = 0
+    for k in range(n):
+        near += gap[k] < reach
+    for i in np.argsort(gap)[:near]:
+        r = norm(d[i].real, d[i].imag)
         if r < 1e-9:
             continue
-        u = di / r  # toward the obstacle
-        vo = complex(velocities[i])
-        toward = ((v - vo) * u.conjugate()).real
-        allowed = stopping_speed_m_s(float(gap[i]), p)
-        allowed -= max(((velocity_now - vo) * u.conjugate()).real - allowed, 0.0)  # already too fast: brake
+        un, ue = d[i].real / r, d[i].imag / r  # toward the obstacle
+        von, voe = velocities[i].real, velocities[i].imag
+        toward = (v_n - von) * un + (v_e - voe) * ue
+        allowed = _stopping_speed(gap[i], brake, reaction)
+        allowed -= max((now_n - von) * un + (now_e - voe) * ue - allowed, 0.0)  # already too fast: brake
         if toward > allowed:
-            v -= (toward - allowed) * u
-    return v
+            v_n, v_e = v_n - (toward - allowed) * un, v_e - (toward - allowed) * ue
+    return v_n, v_e

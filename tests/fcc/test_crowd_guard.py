@@ -113,7 +113,66 @@ def test_the_one_command_check_agrees_with_the_candidates_check() -> None:
         vo = rng.uniform(-4, 4, n) + 1j * rng.uniform(-4, 4, n)
         e = rng.uniform(1.0, 5.0, n)
         v = complex(rng.uniform(-5, 5), rng.uniform(-5, 5))
-        slow = float(first_conflict_s(np.array([v]), d, vo, e)[0]) < P.horizon_s
-        assert in_conflict(v, d, vo, e, P.horizon_s) == slow, (v, d, vo, e)
+        v0 = None if rng.random() < 0.3 else complex(rng.uniform(-5, 5), rng.uniform(-5, 5))
+        slow = float(first_conflict_s(np.array([v]), d, vo, e, v0, P)[0]) < P.horizon_s
+        assert in_conflict(v, d, vo, e, v0, P) == slow, (v, v0, d, vo, e)
         agree += slow
     assert 200 < agree < 1800  # both outcomes well represented
+
+
+# --- rule 15: the path flown from the velocity now ---------------------------------------------------------------
+
+
+def _flown(v0: complex, v: complex, t: float, a: float) -> complex:
+    """The vehicle's position at t: the velocity changing toward v at a, integrated finely."""
+    dt, p, vel = 1e-3, 0j, v0
+    for _ in range(round(t / dt)):
+        dv = v - vel
+        step = a * dt
+        vel = v if abs(dv) <= step else vel + dv * (step / abs(dv))
+        p += vel * dt
+    return p
+
+
+def test_the_pieces_follow_the_turn_flown_from_the_velocity_now() -> None:
+    from fcc.avoidance.crowd import _pieces
+
+    for v0, v in ((5 + 0j, 5j), (5 + 0j, -5 + 0j), (2 - 1j, 4 + 3j), (4 + 0j, 4 + 0j)):
+        pieces = _pieces(v.real, v.imag, v0.real, v0.imag, P.horizon_s, P.accel_m_s2)
+        assert pieces[1][0] == pieces[0][5] and pieces[2][0] == pieces[1][0] + pieces[1][5]  # end to end
+        for t in np.arange(0.0, P.horizon_s + 1e-9, 0.25):  # where the pieces put the vehicle at t
+            t0, pn, pe, un, ue, _ = next(pc for pc in reversed(pieces) if pc[0] <= t + 1e-12)
+            at = complex(pn + un * (t - t0), pe + ue * (t - t0))
+            # the chords of the parabola: within |dv|^2 / (32 a) of it (0.52 m for a 90 deg turn at 5 m/s)
+            assert abs(at - _flown(v0, v, t, P.accel_m_s2)) <= abs(v - v0) ** 2 / (32 * P.accel_m_s2) + 0.01
+
+
+def test_a_turn_the_vehicle_cannot_make_at_once_is_checked_along_its_path() -> None:
+    # flying north at 5 m/s, commanded east: the vehicle carries on north for most of two seconds, through a
+    # RUAV hovering 4.8 m ahead and a little right that the straight eastward cone never meets
+    d, vo, e = np.array([4.6 + 1.2j]), np.array([0.1 + 0j]), np.array([E])
+    assert not in_conflict(5j, d, vo, e, None, P)  # at once: clear
+    assert in_conflict(5j, d, vo, e, 5 + 0j, P)  # along the turn from north: into it
+    instant = replace(P, accel_m_s2=math.inf)
+    assert not in_conflict(5j, d, vo, e, 5 + 0j, instant)  # OA_TURN_ACC infinite: the straight velocity obstacle
+    t_east = float(first_conflict_s(np.array([5j]), d, vo, e, 5 + 0j, P)[0])
+    v = clear_of_movers(5j, d, vo, e, P, 5 + 0j)
+    assert v != 5j and float(first_conflict_s(np.array([v]), d, vo, e, 5 + 0j, P)[0]) > t_east  # a later one
+
+
+def test_the_kernels_give_their_python_functions_floats() -> None:
+    from fcc.avoidance.crowd import _clear, _first_conflict
+
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        n = int(rng.integers(1, 8))
+        d = rng.uniform(-15, 15, n) + 1j * rng.uniform(-15, 15, n)
+        vo = rng.uniform(-4, 4, n) + 1j * rng.uniform(-4, 4, n)
+        e = rng.uniform(1.0, 5.0, n)
+        v, v0 = rng.uniform(-5, 5, 2), rng.uniform(-5, 5, 2) if rng.random() < 0.8 else (math.nan, math.nan)
+        for stop in (-math.inf, P.horizon_s):
+            args = (v[0], v[1], v0[0], v0[1], d, vo, e, P.horizon_s, P.accel_m_s2, stop)
+            assert _first_conflict(*args) == _first_conflict.py_func(*args)
+        args = (v[0], v[1], v0[0], v0[1], d, vo, e, P.horizon_s, P.accel_m_s2, P.turn_step_deg, P.max_turn_deg,
+                P.left_penalty_m_s)  # fmt: skip
+        assert _clear(*args) == _clear.py_func(*args)
