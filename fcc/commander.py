@@ -477,8 +477,10 @@ class Commander:
                                         nav.time_usec, max_speed_m_s=self.speed_m_s, goal_ne_m=target)  # fmt: skip
             if avoid.active:
                 velocity = avoid.velocity_ne_m_s
-                if math.hypot(*velocity) > 0.5:  # the nose along the avoiding course
-                    yaw = math.atan2(velocity[1], velocity[0])
+                if math.hypot(*velocity) > 0.5 and _within_quarter(velocity, out.velocity_ne_m_s):
+                    yaw = math.atan2(velocity[1], velocity[0])  # the nose along the avoiding course
+                # else the nose stays on the leg: a helicopter that brakes, backs off or sidesteps does not turn
+                # round to face the way it gives way, and back again (a full turn of heading per encounter)
         return ControlSetpoint(velocity_ne_m_s=velocity, down_m=d_sp, yaw_rad=yaw)
 
     def _ramp_down(self, nav: NavState, d_goal: float, rate_m_s: float) -> float:
@@ -548,3 +550,8 @@ class Commander:
             self._enter(FlightMode.LAND, "IMU data invalid: landing", Severity.EMERGENCY)
         self.gps_ok = gps_ok
         self.imu_failed = imu_failed
+
+
+def _within_quarter(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether the velocities a and b (NE) point less than 90 deg apart (b zero: any a)."""
+    return a[0] * b[0] + a[1] * b[1] > 0.0 or b == (0.0, 0.0)

@@ -21,6 +21,7 @@ from fcc.avoidance import (
     SENSED,
     TRAFFIC,
     ApfParams,
+    AvoidanceCommand,
     AvoidanceParams,
     AvoiderProtocol,
     NoAvoider,
@@ -272,3 +273,34 @@ def test_orca_builds_its_polygons_again_only_when_the_static_obstacles_change() 
     assert orca.builds == 1
     out = orca.update((0.0, 0.0), (5.0, 0.0), (5.0, 0.0), picture(16.0, -5.0), 0, 5.0, (80.0, 0.0))
     assert orca.builds == 2 and not out.active, "rebuilt: the cluster moved by more than the tolerance"
+
+
+class _Fixed:
+    """An avoider that always commands one velocity (how the commander points the nose, whatever the algorithm)."""
+
+    def __init__(self, velocity_ne_m_s: tuple[float, float]) -> None:
+        self.params, self.velocity = None, velocity_ne_m_s
+
+    def update(self, *args: object, **kwargs: object) -> AvoidanceCommand:
+        return AvoidanceCommand(velocity_ne_m_s=self.velocity, active=True)
+
+    def reset(self) -> None:
+        pass
+
+
+def test_the_nose_follows_an_avoiding_course_but_not_one_that_backs_off() -> None:
+    from fcc.commander import Commander
+    from fcc.nav_state import NavState
+
+    nav = NavState(0, (0.0, 0.0, -10.0), (4.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    picture = ObstacleSet.build([(10.0, 0.0)], [1.0])
+    yaws = {}
+    for name, command in (("aside", (3.0, 3.0)), ("back", (-3.0, 1.0)), ("slow", (0.2, 0.1))):
+        c = Commander()
+        c.avoider, c.picture = _Fixed(command), picture
+        sp = c._fly_to(nav, (60.0, 0.0), -10.0, stop=True)
+        assert sp.velocity_ne_m_s == command
+        yaws[name] = sp.yaw_rad
+    assert yaws["aside"] == pytest.approx(math.radians(45.0))  # along the avoiding course
+    assert yaws["back"] == pytest.approx(0.0, abs=1e-9)  # backing off: the nose stays on the leg (north)
+    assert yaws["slow"] == pytest.approx(0.0, abs=1e-9)  # too slow to have a course
