@@ -36,6 +36,7 @@ from hil_bridge.realtime_sched import SUGGESTED_REALTIME_PRIORITY, obtained_prio
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_argv, flightgear_config
 from plant.flightgear.sender import FlightGearConfig
 from plant.scenario import ScenarioError, load_scenario, with_wind_flags
+from ruav_sim.fcc_fork import ForkedFcc, fork_available
 from ruav_sim.plan import fence_for, mission_for
 
 # Telemetry the orchestrator does not look at, stopped on its own link to each FCC (16 FCCs would otherwise send
@@ -70,6 +71,9 @@ class SimOptions:
     figures: bool = True
     hil_rate_hz: float = DEFAULT_HIL_RATE_HZ  # the plant's step and HIL_SENSOR rate (hil_bridge/rates.py)
     realtime_priority: int | None = None  # real time only: the plant's SCHED_FIFO priority, the FCCs' one below
+    # the FCCs forked from a fork server that loaded their kernels once (ruav_sim.fcc_fork), not each started as
+    # `python -m fcc`; off, or in a daemonic process (a pool's worker), the latter
+    fork_fccs: bool = True
 
 
 def fcc_priority(plant_priority: int) -> int:
@@ -127,7 +131,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         plant = subprocess.Popen(plant_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         echo = ("--realtime-priority",) + (("--flightgear",) if options.flightgear is not None else ())
         plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr, echo=echo)
-        fccs: dict[int, subprocess.Popen[str]] = {}
+        fccs: dict[int, subprocess.Popen[str] | ForkedFcc] = {}
+        fork = options.fork_fccs and fork_available()
         links: dict[int, gcs.Link] = {}
         try:
             _wait(lambda: all((Path(pty_dir) / f"veh{s}").exists() for s in sysids) or plant.poll() is not None,
@@ -138,15 +143,18 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
             params.write_text(f"OA_ENABLE {1 if options.avoidance else 0}\nOA_ALGO {algorithm_code(options.avoider)}\n")
             for s in sysids:
                 port = free_udp_port()
-                cmd = [sys.executable, "-m", "fcc", "--hil", f"{pty_dir}/veh{s}", "--sysid", str(s),
-                       "--gcs", f"udpout:127.0.0.1:{port}", "--tlog", str(out / f"veh{s}.tlog"),
-                       "--params", str(params)]  # fmt: skip
+                argv = ["--hil", f"{pty_dir}/veh{s}", "--sysid", str(s), "--gcs", f"udpout:127.0.0.1:{port}",
+                        "--tlog", str(out / f"veh{s}.tlog"), "--params", str(params)]  # fmt: skip
                 for url in options.extra_gcs:
-                    cmd += ["--gcs", url]
+                    argv += ["--gcs", url]
                 if not options.lockstep and options.realtime_priority is not None:
-                    cmd += ["--realtime-priority", str(fcc_priority(options.realtime_priority))]
-                log = open(out / f"fcc{s}.log", "w")  # noqa: SIM115 - the process owns it until it exits
-                fccs[s] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, env=env)
+                    argv += ["--realtime-priority", str(fcc_priority(options.realtime_priority))]
+                if fork:
+                    fccs[s] = ForkedFcc(argv, out / f"fcc{s}.log", env)
+                else:
+                    log = open(out / f"fcc{s}.log", "w")  # noqa: SIM115 - the process owns it until it exits
+                    fccs[s] = subprocess.Popen([sys.executable, "-m", "fcc", *argv], stdout=log,
+                                               stderr=subprocess.STDOUT, text=True, env=env)  # fmt: skip
                 links[s] = gcs.connect(f"udpin:127.0.0.1:{port}")
             _wait(lambda: plant_out.has("paused at") or plant.poll() is not None, 120.0, "the plant's set-up pause")
             if plant.poll() is not None:
