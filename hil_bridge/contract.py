@@ -401,8 +401,10 @@ class TrafficReport:
             self.ground_speed_m_s * math.sin(self.course_rad),
         )
 
-    def to_message(self) -> mavlink.MAVLink_adsb_vehicle_message:
-        return mavlink.MAVLink_adsb_vehicle_message(
+    def wire_fields(self) -> tuple[int, int, int, int, int, int, int, int, bytes, int, int, int, int]:
+        """The ADSB_VEHICLE fields in the message constructor's order, converted to their wire units (shared with
+        the fast path, ``hil_bridge.hil_codec.encode_traffic``)."""
+        return (
             self.icao_address & 0xFFFFFFFF,
             deg_to_e7(self.lat_deg),
             deg_to_e7(self.lon_deg),
@@ -418,26 +420,37 @@ class TrafficReport:
             self.squawk & 0xFFFF,
         )
 
+    def to_message(self) -> mavlink.MAVLink_adsb_vehicle_message:
+        return mavlink.MAVLink_adsb_vehicle_message(*self.wire_fields())
+
     @classmethod
     def from_message(cls, m: mavlink.MAVLink_adsb_vehicle_message) -> TrafficReport:
-        callsign = m.callsign.decode("ascii", "replace") if isinstance(m.callsign, bytes) else str(m.callsign)
+        return cls.from_wire(m.ICAO_address, m.lat, m.lon, m.altitude, m.heading, m.hor_velocity, m.ver_velocity,
+                             m.callsign, m.emitter_type, m.tslc, m.flags, m.squawk)  # fmt: skip
+
+    @classmethod
+    def from_wire(cls, icao: int, lat: int, lon: int, altitude: int, heading: int, hor_velocity: int,
+                  ver_velocity: int, callsign: bytes | str, emitter_type: int, tslc: int, flags: int,
+                  squawk: int) -> TrafficReport:  # fmt: skip
+        """From the message's fields as pymavlink's message holds them (the callsign up to its first NUL, as text)."""
+        text = callsign.decode("ascii", "replace") if isinstance(callsign, bytes) else str(callsign)
         return cls(
-            icao_address=m.ICAO_address,
-            lat_deg=e7_to_deg(m.lat),
-            lon_deg=e7_to_deg(m.lon),
-            altitude_msl_m=mm_to_m(m.altitude),
-            course_rad=cdeg_to_rad(m.heading),
-            ground_speed_m_s=cm_s_to_m_s(m.hor_velocity),
-            climb_rate_m_s=cm_s_to_m_s(m.ver_velocity),
-            callsign=callsign.rstrip("\x00"),
-            emitter_type=m.emitter_type,
-            time_since_last_contact_s=m.tslc,
-            squawk=m.squawk,
-            coords_valid=bool(m.flags & mavlink.ADSB_FLAGS_VALID_COORDS),
-            altitude_valid=bool(m.flags & mavlink.ADSB_FLAGS_VALID_ALTITUDE),
-            heading_valid=bool(m.flags & mavlink.ADSB_FLAGS_VALID_HEADING),
-            velocity_valid=bool(m.flags & mavlink.ADSB_FLAGS_VALID_VELOCITY),
-            callsign_valid=bool(m.flags & mavlink.ADSB_FLAGS_VALID_CALLSIGN),
+            icao_address=icao,
+            lat_deg=e7_to_deg(lat),
+            lon_deg=e7_to_deg(lon),
+            altitude_msl_m=mm_to_m(altitude),
+            course_rad=cdeg_to_rad(heading),
+            ground_speed_m_s=cm_s_to_m_s(hor_velocity),
+            climb_rate_m_s=cm_s_to_m_s(ver_velocity),
+            callsign=text.rstrip("\x00"),
+            emitter_type=emitter_type,
+            time_since_last_contact_s=tslc,
+            squawk=squawk,
+            coords_valid=bool(flags & mavlink.ADSB_FLAGS_VALID_COORDS),
+            altitude_valid=bool(flags & mavlink.ADSB_FLAGS_VALID_ALTITUDE),
+            heading_valid=bool(flags & mavlink.ADSB_FLAGS_VALID_HEADING),
+            velocity_valid=bool(flags & mavlink.ADSB_FLAGS_VALID_VELOCITY),
+            callsign_valid=bool(flags & mavlink.ADSB_FLAGS_VALID_CALLSIGN),
         )
 
 

@@ -99,6 +99,8 @@ class MavEndpoint:
             return hil_codec.encode_sensor(value, mav.seq, mav.srcSystem, mav.srcComponent)
         if isinstance(value, ActuatorCommand):
             return hil_codec.encode_actuator(value, mav.seq, mav.srcSystem, mav.srcComponent)
+        if isinstance(value, TrafficReport):
+            return hil_codec.encode_traffic(value, mav.seq, mav.srcSystem, mav.srcComponent)
         return None
 
     def _frame_of(self, value: HilValue) -> bytes:

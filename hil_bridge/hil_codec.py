@@ -1,4 +1,5 @@
-"""A fast path for the two messages of every lockstep step: HIL_SENSOR (plant -> FCC) and HIL_ACTUATOR_CONTROLS.
+"""A fast path for the two messages of every lockstep step: HIL_SENSOR (plant -> FCC) and HIL_ACTUATOR_CONTROLS;
+and for ADSB_VEHICLE, whose count grows as the square of the vehicles' (each RUAV is every other one's traffic).
 
 Each vehicle-step packs and parses one of each on both sides; through pymavlink that is about a quarter of each
 process's CPU (docs/scale.md, "Where the time goes"), most of it in pymavlink's per-byte CRC and per-byte parser.
@@ -8,7 +9,7 @@ MAVLink's reflected X.25 CRC). pymavlink stays the reference: a frame packed her
 byte, and a frame parsed here gives the values pymavlink's parser gives (tests/hil_bridge/test_hil_codec.py, on
 random values, the reset bit, NaN, infinities and every field's extremes).
 
-Only unsigned MAVLink 2 frames of these two ids, whole and with a good CRC, take the fast path; ``MavEndpoint``
+Only unsigned MAVLink 2 frames of these three ids, whole and with a good CRC, take the fast path; ``MavEndpoint``
 hands everything else to pymavlink's parser (``hil_bridge/endpoint.py``).
 """
 
@@ -27,6 +28,7 @@ from hil_bridge.contract import (
     MODE_FLAG_ARMED,
     ActuatorCommand,
     SensorSample,
+    TrafficReport,
     _f32,
 )
 from hil_bridge.runtime import slots_constructor
@@ -48,6 +50,10 @@ assert _SENSOR.unpacker.format == "<QfffffffffffffIB", _SENSOR.unpacker.format
 assert _ACTUATOR.unpacker.format == "<QQ16fB", _ACTUATOR.unpacker.format
 _SENSOR_SIZE = _SENSOR.unpacker.size
 _ACTUATOR_SIZE = _ACTUATOR.unpacker.size
+_ADSB = mavlink.MAVLink_adsb_vehicle_message
+assert _ADSB.unpacker.format == "<IiiiHHhHHB9sBB", _ADSB.unpacker.format
+assert _ADSB.fieldnames == ["ICAO_address", "lat", "lon", "altitude_type", "altitude", "heading", "hor_velocity",
+                            "ver_velocity", "callsign", "emitter_type", "tslc", "flags", "squawk"], _ADSB.fieldnames
 
 
 def x25_crc(data: bytes | bytearray, crc: int = 0xFFFF) -> int:
@@ -89,6 +95,14 @@ def encode_actuator(c: ActuatorCommand, seq: int, sysid: int, compid: int) -> by
     return frame(_ACTUATOR.id, _ACTUATOR.crc_extra, payload, seq, sysid, compid)
 
 
+def encode_traffic(r: TrafficReport, seq: int, sysid: int, compid: int) -> bytes:
+    """ADSB_VEHICLE as ``TrafficReport.to_message().pack()`` packs it (the same fields, in wire order)."""
+    icao, lat, lon, alt_type, alt, heading, hor_v, ver_v, callsign, emitter, tslc, flags, squawk = r.wire_fields()
+    payload = _ADSB.unpacker.pack(icao, lat, lon, alt, heading, hor_v, ver_v, flags, squawk, alt_type, callsign,
+                                  emitter, tslc)  # fmt: skip
+    return frame(_ADSB.id, _ADSB.crc_extra, payload, seq, sysid, compid)
+
+
 # Built through their slots (hil_bridge.runtime.slots_constructor): a frozen dataclass's __init__ was half the cost
 # of a decode at 250 Hz a vehicle. The values are the same (tests compare them with from_message's).
 _new_sensor = slots_constructor(SensorSample)
@@ -107,17 +121,26 @@ def _decode_actuator(payload: bytes) -> ActuatorCommand:
     return _new_actuator(t, c0, c1, c2, c3, bool(mode & MODE_FLAG_ARMED), bool(flags & ACTUATOR_FLAG_LOCKSTEP))
 
 
+def _decode_traffic(payload: bytes) -> TrafficReport:
+    icao, lat, lon, alt, heading, hor_v, ver_v, flags, squawk, _, callsign, emitter, tslc = _ADSB.unpacker.unpack(
+        payload)  # fmt: skip
+    text = callsign.split(b"\x00", 1)[0].decode("ascii", errors="replace")  # as pymavlink's message __init__ does
+    return TrafficReport.from_wire(icao, lat, lon, alt, heading, hor_v, ver_v, text, emitter, tslc, flags, squawk)
+
+
+FastValue = SensorSample | ActuatorCommand | TrafficReport
 # msg id -> (CRC extra as one byte, full payload size, decoder)
-FAST_DECODERS: dict[int, tuple[bytes, int, Callable[[bytes], SensorSample | ActuatorCommand]]] = {
+FAST_DECODERS: dict[int, tuple[bytes, int, Callable[[bytes], FastValue]]] = {
     _SENSOR.id: (bytes((_SENSOR.crc_extra,)), _SENSOR_SIZE, _decode_sensor),
     _ACTUATOR.id: (bytes((_ACTUATOR.crc_extra,)), _ACTUATOR_SIZE, _decode_actuator),
+    _ADSB.id: (bytes((_ADSB.crc_extra,)), _ADSB.unpacker.size, _decode_traffic),
 }
 
 
 class FastFrame(NamedTuple):
     """A frame the fast path parsed: its value, and its sender and sequence number (for the link's counters)."""
 
-    value: SensorSample | ActuatorCommand
+    value: FastValue
     sysid: int
     compid: int
     seq: int

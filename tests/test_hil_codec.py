@@ -1,5 +1,6 @@
-"""The fast path of the two per-step HIL messages equals pymavlink: byte for byte when packing, value for value when
-parsing, and on any byte stream the endpoint's fast parse gives what pymavlink's parser alone gives."""
+"""The fast path of the two per-step HIL messages and of ADSB_VEHICLE equals pymavlink: byte for byte when
+packing, value for value when parsing, and on any byte stream the endpoint's fast parse gives what pymavlink's parser
+alone gives."""
 
 from __future__ import annotations
 
@@ -13,7 +14,15 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from hil_bridge import hil_codec
-from hil_bridge.contract import FIELDS_ALL, ActuatorCommand, GpsFix, ObstacleScan, ScanFrame, SensorSample
+from hil_bridge.contract import (
+    FIELDS_ALL,
+    ActuatorCommand,
+    GpsFix,
+    ObstacleScan,
+    ScanFrame,
+    SensorSample,
+    TrafficReport,
+)
 from hil_bridge.endpoint import CONTRACT_DECODERS, MavEndpoint
 from hil_bridge.serial_line import SerialEnd
 
@@ -53,6 +62,23 @@ def _commands(rng: np.random.Generator) -> Iterator[ActuatorCommand]:
     yield ActuatorCommand(0, 0.0, 0.0, 0.0, 0.0, armed=False, lockstep=False)  # an all-zero payload: one byte kept
 
 
+def _traffic(rng: np.random.Generator) -> Iterator[TrafficReport]:
+    for _ in range(400):  # random places, courses and speeds (some out of the wire's range: clamped), flags
+        lat, lon = float(rng.uniform(-90.0, 90.0)), float(rng.uniform(-180.0, 180.0))
+        course, speed, climb = float(rng.uniform(-7.0, 7.0)), float(rng.uniform(0.0, 800.0)), float(rng.normal(0, 400))
+        flags = [bool(b) for b in rng.integers(0, 2, 5)]
+        yield TrafficReport(int(rng.integers(0, 2**33)), lat, lon, float(rng.uniform(-500.0, 3e6)), course, speed,
+                            climb, "".join(chr(int(c)) for c in rng.integers(32, 127, int(rng.integers(0, 12)))),
+                            int(rng.integers(0, 20)), int(rng.integers(-5, 300)), int(rng.integers(0, 2**17)),
+                            *flags)  # fmt: skip
+    for x in FLOATS:  # NaN and the infinities where the conversions allow them
+        if math.isfinite(x) and abs(x) < 1e9:
+            yield TrafficReport(7, x % 90.0, -x % 180.0, x, x, abs(x), x)
+    yield TrafficReport(0, 0.0, 0.0, 0.0, 0.0, 0.0, callsign="", heading_valid=False, velocity_valid=False,
+                        coords_valid=False, altitude_valid=False, callsign_valid=False)  # an all-zero payload
+    yield TrafficReport(2**32 - 1, 90.0, -180.0, 9000.0, math.pi, 4.0, callsign="RUAV16\x00x", emitter_type=255)
+
+
 def _same(a: object, b: object) -> bool:
     """Equal, NaN equal to NaN (dataclass equality would say NaN != NaN)."""
     return repr(a) == repr(b)
@@ -64,11 +90,12 @@ def _pymavlink_parse(frame: bytes) -> mavlink.MAVLink_message:
     return m
 
 
-@pytest.mark.parametrize("kind", ["sensor", "actuator"])
+@pytest.mark.parametrize("kind", ["sensor", "actuator", "traffic"])
 def test_packed_frames_equal_pymavlinks_and_parse_to_the_same_values(kind: str) -> None:
     rng = np.random.default_rng(7)
-    values = list(_sensors(rng) if kind == "sensor" else _commands(rng))
-    encode = hil_codec.encode_sensor if kind == "sensor" else hil_codec.encode_actuator
+    values = list({"sensor": _sensors, "actuator": _commands, "traffic": _traffic}[kind](rng))
+    encode = {"sensor": hil_codec.encode_sensor, "actuator": hil_codec.encode_actuator,
+              "traffic": hil_codec.encode_traffic}[kind]  # fmt: skip
     for n, value in enumerate(values):
         seq, sysid, compid = n % 256, 1 + n % 250, (1, 51, 190)[n % 3]
         reference = value.to_message().pack(_mav(seq, sysid, compid))
@@ -76,7 +103,7 @@ def test_packed_frames_equal_pymavlinks_and_parse_to_the_same_values(kind: str) 
         fast = hil_codec.decode_frame(reference, 0)
         assert fast is not None and (fast.sysid, fast.compid, fast.seq) == (sysid, compid, seq)
         assert _same(fast.value, type(value).from_message(_pymavlink_parse(reference)))
-    assert any(v.reset for v in values if isinstance(v, SensorSample)) or kind == "actuator"
+    assert any(v.reset for v in values if isinstance(v, SensorSample)) or kind != "sensor"
 
 
 def test_a_bad_crc_a_signed_or_a_cut_frame_is_left_to_pymavlink() -> None:
@@ -119,7 +146,10 @@ def _stream(rng: np.random.Generator) -> bytes:
             scan = ObstacleScan(t, (10.0,) * 36 + (math.inf,) * 36, frame=ScanFrame.BODY)
             parts.append(scan.to_message().pack(plant))
         elif choice == 8:
-            parts.append(mavlink.MAVLink_heartbeat_message(2, 0, 0, 0, 4, 3).pack(plant))
+            if rng.random() < 0.5:
+                parts.append(mavlink.MAVLink_heartbeat_message(2, 0, 0, 0, 4, 3).pack(plant))
+            else:
+                parts.append(next(_traffic(rng)).to_message().pack(plant))
         else:
             junk = rng.integers(0, 256, int(rng.integers(1, 40)), dtype=np.uint8).tobytes()
             parts.append(junk + b"\xfd" * int(rng.integers(0, 2)))
@@ -166,7 +196,7 @@ def test_any_byte_stream_parses_as_pymavlink_alone_parses_it(seed: int) -> None:
     assert [_canon(x) for x in got] == [_canon(x) for x in want]
     assert fast.stats == slow.stats
     kinds = {type(x).__name__ for x in got}
-    assert {"SensorSample", "ActuatorCommand", "GpsFix", "ObstacleScan"} <= kinds
+    assert {"SensorSample", "ActuatorCommand", "GpsFix", "ObstacleScan", "TrafficReport"} <= kinds
     assert slow.stats.crc_errors > 0 and slow.stats.junk_bytes > 0, "the stream tried the parser's error paths"
 
 
@@ -175,10 +205,11 @@ def test_sending_writes_what_pymavlink_would_in_one_write() -> None:
     r, w = os.pipe()
     sender = MavEndpoint(SerialEnd(w, "w"), 250, 1)
     values = [SensorSample(4000, (0.0, 0.0, -9.81), (0.0,) * 3, (0.2, 0.0, 0.4), 1013.25, 0.0, 20.0, reset=True),
-              GpsFix(4000, 36.1, 127.2, 50.0, (1.0, -2.0, 0.1)), ActuatorCommand(4000, 0.5, armed=True)]  # fmt: skip
+              GpsFix(4000, 36.1, 127.2, 50.0, (1.0, -2.0, 0.1)), ActuatorCommand(4000, 0.5, armed=True),
+              TrafficReport(2, 36.1, 127.2, 60.0, 1.0, 4.0, callsign="RUAV2")]  # fmt: skip
     assert sender.send_values(values) and sender.send_value(values[0])
     data = os.read(r, 4096)
     assert data == b"".join(v.to_message().pack(_mav(seq, 250, 1)) for seq, v in enumerate([*values, values[0]]))
-    assert sender.stats.frames_tx == 4 and sender.stats.bytes_tx == len(data)
+    assert sender.stats.frames_tx == 5 and sender.stats.bytes_tx == len(data)
     os.close(r)
     os.close(w)
