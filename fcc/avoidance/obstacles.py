@@ -50,6 +50,15 @@ def _ro(a: ArrayLike, dtype: type, shape_tail: tuple[int, ...] = ()) -> NDArray:
     return out
 
 
+def _int_column(a: int | ArrayLike, n: int) -> IntArray:
+    """``a`` as N int64s, broadcast only when it must be (the same values: ``np.broadcast_to`` cost more than the
+    rest of building one of the picture's sets, which the FCC does some 25 times a second)."""
+    if isinstance(a, int):
+        return np.full(n, a, dtype=np.int64)
+    col = np.asarray(a, dtype=np.int64)
+    return col if col.shape == (n,) else np.broadcast_to(col, (n,))
+
+
 @dataclass(frozen=True, slots=True)
 class Obstacle:
     """One obstacle, as ``ObstacleSet.get`` returns it (and as ``steering.passed`` accepts it)."""
@@ -114,8 +123,8 @@ class ObstacleSet:
         n = r.shape[0]
         c = _ro(centers_ne_m, np.float64, (2,)).reshape(n, 2)
         v = np.zeros((n, 2)) if velocities_ne_m_s is None else np.array(velocities_ne_m_s, dtype=float).reshape(n, 2)
-        src = np.broadcast_to(np.asarray(source, dtype=np.int64), (n,))
-        seen = np.broadcast_to(np.asarray(last_seen_usec, dtype=np.int64), (n,))
+        src = _int_column(source, n)
+        seen = _int_column(last_seen_usec, n)
         i = np.arange(n, dtype=np.int64) if ids is None else np.asarray(ids, dtype=np.int64).reshape(n)
         return cls(c, r, _ro(v, np.float64, (2,)), _ro(src, np.int64), _ro(seen, np.int64), _ro(i, np.int64),
                    int(time_usec))  # fmt: skip
@@ -178,6 +187,9 @@ def merge(*sets: ObstacleSet) -> ObstacleSet:
     )
 
 
+_EMPTY = ObstacleSet.empty()  # fuse's stand-in for a source left out (read-only, and never what fuse returns)
+
+
 def fuse(
     known: ObstacleSet | None, sensed: ObstacleSet | None, traffic: ObstacleSet | None, margin_m: float = 1.0
 ) -> ObstacleSet:
@@ -192,8 +204,7 @@ def fuse(
     size, the larger of the two radii (ADS-B carries no size); one only overlapping it does not, because a scan
     cluster that runs the target together with what lies behind it is much larger than the target.
     """
-    empty = ObstacleSet.empty()
-    known, sensed, traffic = known or empty, sensed or empty, traffic or empty
+    known, sensed, traffic = known or _EMPTY, sensed or _EMPTY, traffic or _EMPTY
     t = max(known.time_usec, sensed.time_usec, traffic.time_usec)
     sensed, traffic = sensed.at(t), traffic.at(t)
     if len(sensed):
