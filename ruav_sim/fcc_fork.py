@@ -29,6 +29,12 @@ def fork_available() -> bool:
     return not multiprocessing.current_process().daemon
 
 
+def start_server(env: Mapping[str, str]) -> None:
+    """Start the fork server now, if not yet (it imports and loads the kernels meanwhile: ruav-sim starts it beside
+    the plant, so the two start-ups overlap on two cores)."""
+    _context(env)
+
+
 def _context(env: Mapping[str, str]) -> ForkServerContext:
     """The fork-server context, its server started with ``env``'s variables set (its environment is the FCCs')."""
     global _CONTEXT

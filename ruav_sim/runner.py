@@ -36,7 +36,7 @@ from hil_bridge.realtime_sched import SUGGESTED_REALTIME_PRIORITY, obtained_prio
 from plant.flightgear.cli import add_flightgear_arguments, flightgear_argv, flightgear_config
 from plant.flightgear.sender import FlightGearConfig
 from plant.scenario import ScenarioError, load_scenario, with_wind_flags
-from ruav_sim.fcc_fork import ForkedFcc, fork_available
+from ruav_sim.fcc_fork import ForkedFcc, fork_available, start_server
 from ruav_sim.plan import fence_for, mission_for
 
 # Telemetry the orchestrator does not look at, stopped on its own link to each FCC (16 FCCs would otherwise send
@@ -133,6 +133,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr, echo=echo)
         fccs: dict[int, subprocess.Popen[str] | ForkedFcc] = {}
         fork = options.fork_fccs and fork_available()
+        if fork:
+            start_server(env)  # loading the FCC while the plant starts
         links: dict[int, gcs.Link] = {}
         try:
             _wait(lambda: all((Path(pty_dir) / f"veh{s}").exists() for s in sysids) or plant.poll() is not None,
