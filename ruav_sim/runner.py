@@ -44,6 +44,7 @@ from ruav_sim.plan import fence_for, mission_for
 UNWATCHED_STREAMS = (M.MAVLINK_MSG_ID_ATTITUDE, M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, M.MAVLINK_MSG_ID_VFR_HUD)
 LOCKSTEP_ANSWER_TIMEOUT_S = 5.0  # wall seconds the plant waits for an FCC's answer before holding its actuators
 SETUP_AT_S = 6.0  # simulated time at which missions are set up: the estimators have converged by then
+FORK_FROM_VEHICLES = 2  # from this many vehicles on, the FCCs are forked from a fork server (ruav_sim.fcc_fork)
 
 
 def free_udp_port() -> int:
@@ -72,7 +73,7 @@ class SimOptions:
     hil_rate_hz: float = DEFAULT_HIL_RATE_HZ  # the plant's step and HIL_SENSOR rate (hil_bridge/rates.py)
     realtime_priority: int | None = None  # real time only: the plant's SCHED_FIFO priority, the FCCs' one below
     # the FCCs forked from a fork server that loaded their kernels once (ruav_sim.fcc_fork), not each started as
-    # `python -m fcc`; off, or in a daemonic process (a pool's worker), the latter
+    # `python -m fcc`; off, with one vehicle, or in a daemonic process (a pool's worker), the latter
     fork_fccs: bool = True
 
 
@@ -132,7 +133,8 @@ def run(scenario_path: Path, out: Path, options: SimOptions = SimOptions()) -> d
         echo = ("--realtime-priority",) + (("--flightgear",) if options.flightgear is not None else ())
         plant_out, plant_err = _Lines(plant.stdout), _Lines(plant.stderr, echo=echo)
         fccs: dict[int, subprocess.Popen[str] | ForkedFcc] = {}
-        fork = options.fork_fccs and fork_available()
+        # one FCC gains nothing by a fork server (it starts as one FCC does, and then imports ruav-sim's modules too)
+        fork = options.fork_fccs and len(sysids) >= FORK_FROM_VEHICLES and fork_available()
         if fork:
             start_server(env)  # loading the FCC while the plant starts
         links: dict[int, gcs.Link] = {}
