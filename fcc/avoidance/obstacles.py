@@ -196,12 +196,15 @@ def fuse(
     """The merged picture without duplicates.
 
     A scan cluster whose center lies within a fence circle's radius + ``margin_m`` of its center is the fence
-    obstacle seen by the sensor: dropped (the fence gives position and size exactly). One centered on a traffic
-    target (within its radius + ``margin_m``) is that target: dropped (ADS-B gives the velocity), and it gives the
-    target its size, the larger of the two radii (ADS-B carries no size). A cluster that only overlaps a target
-    stays: ADS-B's radius is a RUAV's, and beside a larger transponder-carrying body a pole overlaps it as the
-    picture has them (dropping such a cluster flew mixed-s300-00012 of docs/sweep.md into a pole). The price: a
-    mover whose fitted center lies farther off may appear twice, which is the safe side.
+    obstacle seen by the sensor: dropped (the fence gives position and size exactly). One that overlaps a traffic
+    target (centers closer than the two radii + ``margin_m``: two solid bodies cannot) is that target: dropped
+    (ADS-B gives the velocity). The cluster's radius counts because its center is fitted to the side the sensor
+    sees, and ADS-B's position is a 2 Hz report extrapolated: the two centers of one mover part by more than
+    ADS-B's radius. A cluster centered on the target (within its radius + ``margin_m``) also gives the target its
+    size, the larger of the two radii (ADS-B carries no size); one only overlapping it does not, because a scan
+    cluster that runs the target together with what lies behind it is much larger than the target. (ADS-B's
+    radius is a RUAV's: beside a larger transponder-carrying body a pole can overlap it too, and is dropped;
+    docs/avoidance.md, "Not done here".)
     """
     known, sensed, traffic = known or _EMPTY, sensed or _EMPTY, traffic or _EMPTY
     t = max(known.time_usec, sensed.time_usec, traffic.time_usec)
@@ -213,10 +216,11 @@ def fuse(
             keep &= ~np.any(d < known.radii_m[None, :] + margin_m, axis=1)
         if len(traffic):
             d = np.abs(sensed.z[:, None] - traffic.z[None, :])  # (S, T)
-            same = d < traffic.radii_m[None, :] + margin_m  # a cluster on the target is the target
+            same = d < traffic.radii_m[None, :] + sensed.radii_m[:, None] + margin_m
             if same.any():
                 keep &= ~np.any(same, axis=1)
-                r = np.where(same, sensed.radii_m[:, None], 0.0).max(axis=0)  # and tells its size
+                centered = d < traffic.radii_m[None, :] + margin_m  # only a cluster on it tells its size
+                r = np.where(same & centered, sensed.radii_m[:, None], 0.0).max(axis=0)
                 if np.any(r > traffic.radii_m):
                     traffic = ObstacleSet(traffic.centers_ne_m, _ro(np.maximum(traffic.radii_m, r), np.float64),
                                           traffic.velocities_ne_m_s, traffic.source, traffic.last_seen_usec,

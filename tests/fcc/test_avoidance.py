@@ -530,14 +530,13 @@ def test_obstacle_set_validation_and_lookup() -> None:
     assert obs.centers_ne_m.flags.writeable is False
 
 
-def test_fuse_keeps_a_cluster_beside_a_traffic_target() -> None:
-    # a pole 3.4 m from a transponder-carrying mover's ADS-B position: the two circles overlap as the picture has
-    # them (ADS-B's assumed radius, the cluster's fitted one), yet they are two bodies (the mover is 1.98 m across
-    # the middle, ADS-B carries no size): the pole stays. Dropping it flew mixed-s300-00012 of docs/sweep.md into it.
-    traffic = mover((10.0, 10.0), (0.0, 1.8), R_VEH, 0x100002)
-    sensed = ObstacleSet.build([(10.0, 13.4), (10.0, 11.2)], [1.7, 1.2], None, SENSED, 0, [1, 2])
+def test_fuse_takes_a_cluster_overlapping_a_traffic_target_for_that_target() -> None:
+    # a transponder-carrying mover of radius 1.2 m: the scan fits its center 2.3 m from where ADS-B (extrapolated)
+    # puts it, farther than ADS-B's assumed radius + margin (1.775 m), but the two circles overlap: one body
+    traffic = mover((10.0, 10.0), (0.0, 3.0), R_VEH, 0x100002)
+    sensed = ObstacleSet.build([(10.0, 12.3), (10.0, 15.5)], [1.2, 1.2], None, SENSED, 0, [1, 2])
     pic = fuse(None, sensed, traffic, margin_m=1.0)
-    assert len(pic) == 2, "the cluster on the target (1.2 m off its center) is the target; the pole beside it stays"
+    assert len(pic) == 2, "the overlapping cluster is the target; the one 5.5 m away is another body"
     i_t = int(np.flatnonzero(pic.source == TRAFFIC)[0])
-    assert pic.radii_m[i_t] == pytest.approx(1.2), "the cluster on it gives it its size"
-    assert pic.centers_ne_m[int(np.flatnonzero(pic.source == SENSED)[0])] == pytest.approx((10.0, 13.4))
+    assert pic.radii_m[i_t] == pytest.approx(R_VEH), "a cluster off its center does not give it its size"
+    assert pic.centers_ne_m[int(np.flatnonzero(pic.source == SENSED)[0])] == pytest.approx((10.0, 15.5))
