@@ -10,8 +10,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from fcc.avoidance import (
     KNOWN,
     SENSED,
@@ -24,7 +22,6 @@ from fcc.avoidance import (
     make_avoider,
     obstacles_from_fence,
 )
-from fcc.avoidance.crowd import CrowdParams, clear_of_movers
 from fcc.commander import Commander, CommanderParams, CommandResult, FlightMode
 from fcc.control.controller import HeliController
 from fcc.control.setpoint import Actuators, ControlSetpoint, carried
@@ -290,7 +287,6 @@ def exercise_kernels() -> None:
     picture = ObstacleSet.build([(12.0, 0.0), (9.0, 2.0)], [1.0, 0.775], [(0.0, 0.0), (-4.0, 0.0)], [KNOWN, TRAFFIC])
     for obstacles in (picture, ObstacleSet.build([(12.0, 0.0)], [1.0])):
         SteeringAvoider().update((0.0, 0.0), (4.0, 0.0), (4.0, 0.0), obstacles, 0, 5.0, (40.0, 0.0))
-    clear_of_movers(4 + 0j, np.array([10 + 0j]), np.array([-4 + 0j]), np.array([3.15]), CrowdParams(), 4 + 0j)
 
 
 def _scan_ok(scan: ObstacleScan) -> bool:

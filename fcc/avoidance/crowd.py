@@ -140,28 +140,23 @@ def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.n
     """``guard_command`` over floats: the obstacles that can meet the vehicle within the horizon, the check of
     the command against the movers, and when it is in conflict, the candidates (``_clear``) against both."""
     reach = max(norm(vn, ve), norm(v0n, v0e))
-    near = np.empty(z.size + zs.size, np.int64)
+    n = z.size + zs.size
+    d, vs, ee = np.empty(n, np.complex128), np.zeros(n, np.complex128), np.empty(n)
     m = 0
-    for k in range(z.size):
-        dn, de = z[k].real + vo[k].real * dt_s - pn, z[k].imag + vo[k].imag * dt_s - pe
-        if norm(dn, de) - e[k] < (reach + speed[k]) * horizon_s:
-            near[m] = k
+    for k in range(z.size):  # the movers moved on to now, those that can meet the vehicle
+        dk = complex(z[k].real + vo[k].real * dt_s - pn, z[k].imag + vo[k].imag * dt_s - pe)
+        if norm(dk.real, dk.imag) - e[k] < (reach + speed[k]) * horizon_s:
+            d[m], vs[m], ee[m] = dk, vo[k], e[k]
             m += 1
     if m == 0:
         return vn, ve
     movers = m
-    for k in range(zs.size):
-        if norm(zs[k].real - pn, zs[k].imag - pe) - es[k] < reach * horizon_s:
-            near[m] = z.size + k
+    for k in range(zs.size):  # then the static ones within reach, standing still
+        dk = complex(zs[k].real - pn, zs[k].imag - pe)
+        if norm(dk.real, dk.imag) - es[k] < reach * horizon_s:
+            d[m], ee[m] = dk, es[k]
             m += 1
-    d, vs, ee = np.empty(m, np.complex128), np.zeros(m, np.complex128), np.empty(m)
-    for i in range(m):
-        k = near[i]
-        if k < z.size:
-            d[i] = complex(z[k].real + vo[k].real * dt_s - pn, z[k].imag + vo[k].imag * dt_s - pe)
-            vs[i], ee[i] = vo[k], e[k]
-        else:
-            d[i], ee[i] = complex(zs[k - z.size].real - pn, zs[k - z.size].imag - pe), es[k - z.size]
+    d, vs, ee = d[:m], vs[:m], ee[:m]
     if _first_conflict(vn, ve, v0n, v0e, d[:movers], vs[:movers], ee[:movers], horizon_s, accel_m_s2,
                        horizon_s) >= horizon_s:  # fmt: skip
         return vn, ve

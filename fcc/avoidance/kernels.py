@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-ALL_SOURCES = 7  # KNOWN | SENSED | TRAFFIC (fcc.avoidance.obstacles)
+from fcc.avoidance.obstacles import ALL_SOURCES  # a global: numba freezes it into the kernels
 
 
 @njit(cache=True)

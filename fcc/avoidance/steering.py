@@ -586,8 +586,7 @@ class SteeringAvoider:
         self._last_side, self._last_active_usec = 0, -(1 << 62)  # the side flown last, and when (side commitment)
         self._braking_since: int | None = None  # both ways blocked since (the deadlock breaker)
         self._derived: tuple[ObstacleSet, AvoidanceParams, Derived] | None = None  # of the last picture
-        self._movers: tuple[ObstacleSet, AvoidanceParams, tuple[tuple[np.ndarray, ...], ...]] | None = None  # 14-16
-        self._statics: tuple[ObstacleSet, AvoidanceParams, tuple[np.ndarray, ...]] | None = None  # rule 12's
+        self._split: tuple[ObstacleSet, AvoidanceParams, tuple[tuple[np.ndarray, ...], ...]] | None = None  # 12, 14-16
 
     @property
     def holding(self) -> tuple[int, int] | None:
@@ -636,7 +635,7 @@ class SteeringAvoider:
         if p.paper or not p.enabled or len(obstacles) == 0 or out.braking:
             return out
         out = self._clear_of_movers(out, position_ne_m, velocity_ne_m_s, obstacles, now_usec, max_speed_m_s)
-        z, radii, still = self._statics_for(obstacles)  # a mover's box already sees it coming
+        z, radii, _, still = self._split_for(obstacles)[1]  # a mover's box already sees it coming
         if not z.size:
             return out
         v, v0 = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1]), complex(*velocity_ne_m_s)
@@ -653,41 +652,32 @@ class SteeringAvoider:
         p = self.params
         if p.crowd_horizon_s <= 0.0:
             return out
-        movers, statics = self._movers_for(obstacles)
+        movers, statics = self._split_for(obstacles)
         if not movers[0].size:
             return out
         v = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1])
         dt_s = (now_usec - obstacles.time_usec) * 1e-6  # the movers moved on to now, as _centers does
-        cleared = guard_command(v, complex(*velocity_ne_m_s), movers, statics, dt_s, complex(*position_ne_m),
-                                p.crowd)  # fmt: skip
+        cleared = guard_command(v, complex(*velocity_ne_m_s), movers, (statics[0], statics[2]), dt_s,
+                                complex(*position_ne_m), p.crowd)  # fmt: skip
         if cleared == v:
             return out
         cleared = _limit(cleared, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)
         return replace(out, velocity_ne_m_s=(cleared.real, cleared.imag), active=True)
 
-    def _statics_for(self, obstacles: ObstacleSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The static obstacles (centers, radii, zero velocities) for rule 12's guard, once per picture."""
-        got = self._statics
+    def _split_for(self, obstacles: ObstacleSet) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+        """The obstacles avoided (``sources``), once per picture: the movers (centers at the set's time,
+        velocities, E_br, speeds) for rules 14-16, and the static ones (centers, radii, E_br, zero velocities) for
+        rule 12 and rule 16."""
+        got = self._split
         if got is None or got[0] is not obstacles or got[1] is not self.params:
-            still = ~self._arrays_for(obstacles)[2]
-            z = obstacles.z[still]
-            got = (obstacles, self.params, (z, obstacles.radii_m[still], np.zeros(z.shape, complex)))
-            self._statics = got
-        return got[2]
-
-    def _movers_for(self, obstacles: ObstacleSet) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
-        """The obstacles avoided, for rules 14-16, once per picture: the movers (centers at the set's time,
-        velocities, E_br, speeds) and the static ones (centers, E_br)."""
-        got = self._movers
-        if got is None or got[0] is not obstacles or got[1] is not self.params:
-            e, _, movers = self._arrays_for(obstacles)
+            e, _, moving = self._arrays_for(obstacles)
             avoided = (obstacles.source & self.params.sources) != 0
-            still = ~movers & avoided
-            movers = movers & avoided
-            vo = obstacles.vz[movers]
-            got = (obstacles, self.params, ((obstacles.z[movers], vo, e[movers], np.abs(vo)),
-                                            (obstacles.z[still], e[still])))  # fmt: skip
-            self._movers = got
+            movers, still = moving & avoided, ~moving & avoided
+            vo, zs = obstacles.vz[movers], obstacles.z[still]
+            split = ((obstacles.z[movers], vo, e[movers], np.abs(vo)),
+                     (zs, obstacles.radii_m[still], e[still], np.zeros(zs.shape, complex)))
+            got = (obstacles, self.params, split)
+            self._split = got
         return got[2]
 
     def _steer(

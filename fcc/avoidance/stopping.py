@@ -30,13 +30,12 @@ class StoppingParams:
 
 def stopping_speed_m_s(gap_m: float, p: StoppingParams) -> float:
     """The highest speed of approach from which the vehicle stops within ``gap_m``."""
-    at = p.brake_accel_m_s2 * p.reaction_s
-    return math.sqrt(at * at + 2.0 * p.brake_accel_m_s2 * max(gap_m, 0.0)) - at
+    return _stopping_speed(gap_m, p.brake_accel_m_s2, p.reaction_s)
 
 
 def reach_m(speed_m_s: float, p: StoppingParams) -> float:
     """The gap within which an approach at ``speed_m_s`` can be limited: its stopping distance."""
-    return speed_m_s * p.reaction_s + speed_m_s * speed_m_s / (2.0 * p.brake_accel_m_s2)
+    return _reach(speed_m_s, p.brake_accel_m_s2, p.reaction_s)
 
 
 def limit_approach(v: complex, d: np.ndarray, radii_m: np.ndarray, velocities: np.ndarray, vehicle_radius_m: float,
@@ -60,6 +59,11 @@ def _stopping_speed(gap_m: float, brake: float, reaction: float) -> float:
 
 
 @njit(cache=True)
+def _reach(speed_m_s: float, brake: float, reaction: float) -> float:
+    return speed_m_s * reaction + speed_m_s * speed_m_s / (2.0 * brake)
+
+
+@njit(cache=True)
 def _limit_approach(v_n: float, v_e: float, d: np.ndarray, radii_m: np.ndarray, velocities: np.ndarray,
                     vehicle_radius_m: float, brake: float, reaction: float, clearance_m: float, now_n: float,
                     now_e: float) -> tuple[float, float]:  # fmt: skip
@@ -71,7 +75,7 @@ def _limit_approach(v_n: float, v_e: float, d: np.ndarray, radii_m: np.ndarray, 
     for k in range(n):
         gap[k] = norm(d[k].real, d[k].imag) - radii_m[k] - (vehicle_radius_m + clearance_m)
         fastest = max(fastest, own + norm(velocities[k].real, velocities[k].imag))
-    reach = fastest * reaction + fastest * fastest / (2.0 * brake)
+    reach = _reach(fastest, brake, reaction)
     near = 0
     for k in range(n):
         near += gap[k] < reach

@@ -161,7 +161,7 @@ def test_a_turn_the_vehicle_cannot_make_at_once_is_checked_along_its_path() -> N
 
 
 def test_the_kernels_give_their_python_functions_floats() -> None:
-    from fcc.avoidance.crowd import _clear, _first_conflict
+    from fcc.avoidance.crowd import _clear, _first_conflict, _guard
 
     rng = np.random.default_rng(11)
     for _ in range(300):
@@ -176,3 +176,7 @@ def test_the_kernels_give_their_python_functions_floats() -> None:
         args = (v[0], v[1], v0[0], v0[1], d, vo, e, P.horizon_s, P.accel_m_s2, P.turn_step_deg, P.max_turn_deg,
                 P.left_penalty_m_s)  # fmt: skip
         assert _clear(*args) == _clear.py_func(*args)
+        zs, es = rng.uniform(-15, 15, 3) + 1j * rng.uniform(-15, 15, 3), rng.uniform(1.0, 4.0, 3)
+        args = (v[0], v[1], v0[0], v0[1], d, vo, e, np.abs(vo), zs, es, 0.1, 0.5, -0.5, P.horizon_s, P.accel_m_s2,
+                P.turn_step_deg, P.max_turn_deg, P.left_penalty_m_s)  # fmt: skip
+        assert _guard(*args) == _guard.py_func(*args)
