@@ -92,6 +92,7 @@ class Commander:
         self.imu_failed = False
         self._hold_point: tuple[float, float, float, float] | None = None  # n, e, d, yaw
         self._leg_start: NE | None = None
+        self._avoiding = False  # the avoider's command was flown last cycle
         self._target_down: float | None = None  # ramped height target
         self._takeoff_then_mission = False
         self._loiter_until_usec: int | None = None
@@ -129,6 +130,7 @@ class Commander:
         self.nav = None
         self.gps_ok = self.imu_failed = False
         self._hold_point = self._leg_start = self._target_down = self._land_point = None
+        self._avoiding = False
         self._loiter_until_usec = self._idle_since_usec = self._touchdown_since_usec = None
         self._untrusted_since_usec = None
         self._takeoff_then_mission = False
@@ -481,6 +483,14 @@ class Commander:
                     yaw = math.atan2(velocity[1], velocity[0])  # the nose along the avoiding course
                 # else the nose stays on the leg: a helicopter that brakes, backs off or sidesteps does not turn
                 # round to face the way it gives way, and back again (a full turn of heading per encounter)
+            avoiding = avoid.active
+        else:
+            avoiding = False
+        if self._avoiding and not avoiding:
+            # The avoidance is over: the leg goes on from here, straight for its end, not back onto the line it
+            # left (the return swung across the line and back; ArduPilot re-originates its leg the same way).
+            self._leg_start = (nav.position_ned_m[0], nav.position_ned_m[1])
+        self._avoiding = avoiding
         return ControlSetpoint(velocity_ne_m_s=velocity, down_m=d_sp, yaw_rad=yaw)
 
     def _ramp_down(self, nav: NavState, d_goal: float, rate_m_s: float) -> float:

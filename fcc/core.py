@@ -162,6 +162,7 @@ class FlightComputer:
             self.known if sources & KNOWN else None,
             self.tracker.obstacles(now) if sources & SENSED else None,
             self.traffic.obstacles(now) if sources & TRAFFIC else None,
+            anchored_ids=self.tracker.anchored_ids(),
         )
 
     def on_sensor(self, sample: SensorSample) -> ActuatorCommand:

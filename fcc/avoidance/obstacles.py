@@ -187,11 +187,16 @@ def merge(*sets: ObstacleSet) -> ObstacleSet:
     )
 
 
+_STILL_M_S = 0.4  # a traffic target slower than this may be the anchored scan track it overlaps (ScanParams)
 _EMPTY = ObstacleSet.empty()  # fuse's stand-in for a source left out (read-only, and never what fuse returns)
 
 
 def fuse(
-    known: ObstacleSet | None, sensed: ObstacleSet | None, traffic: ObstacleSet | None, margin_m: float = 1.0
+    known: ObstacleSet | None,
+    sensed: ObstacleSet | None,
+    traffic: ObstacleSet | None,
+    margin_m: float = 1.0,
+    anchored_ids: ArrayLike = (),
 ) -> ObstacleSet:
     """The merged picture without duplicates.
 
@@ -203,8 +208,9 @@ def fuse(
     ADS-B's radius. A cluster centered on the target (within its radius + ``margin_m``) also gives the target its
     size, the larger of the two radii (ADS-B carries no size); one only overlapping it does not, because a scan
     cluster that runs the target together with what lies behind it is much larger than the target. (ADS-B's
-    radius is a RUAV's: beside a larger transponder-carrying body a pole can overlap it too, and is dropped;
-    docs/avoidance.md, "Not done here".)
+    radius is a RUAV's: beside a larger transponder-carrying body a pole can overlap it too.) So a scan track in
+    ``anchored_ids`` (``ScanTracker.anchored_ids``: seen still for a second) is never taken for a moving target: a
+    fixed body is not the mover passing it.
     """
     known, sensed, traffic = known or _EMPTY, sensed or _EMPTY, traffic or _EMPTY
     t = max(known.time_usec, sensed.time_usec, traffic.time_usec)
@@ -217,6 +223,9 @@ def fuse(
         if len(traffic):
             d = np.abs(sensed.z[:, None] - traffic.z[None, :])  # (S, T)
             same = d < traffic.radii_m[None, :] + sensed.radii_m[:, None] + margin_m
+            if same.any() and len(anchored_ids):
+                fixed = np.isin(sensed.ids, anchored_ids)
+                same &= ~(fixed[:, None] & (np.abs(traffic.vz) >= _STILL_M_S)[None, :])
             if same.any():
                 keep &= ~np.any(same, axis=1)
                 centered = d < traffic.radii_m[None, :] + margin_m  # only a cluster on it tells its size
@@ -277,6 +286,13 @@ class ScanParams:
     drop_after_s: float = 1.0  # a track not seen for this long is dropped
     static_speed_m_s: float = 0.4  # a track slower than this is reported static (velocity 0)
     confirm_hits: int = 3  # scans before a track's velocity is trusted
+    # A track seen clear and static this many scans in a row is anchored: a fixed body. Its velocity stays zero, it
+    # takes only measurements close to it (anchor_gate_m + a quarter of its radius) with a smaller gain, and it
+    # outlives anchor_drop_after_s unseen (hidden behind a mover, or run together with one in the scan).
+    anchor_hits: int = 10
+    anchor_gate_m: float = 1.0
+    anchor_alpha: float = 0.2
+    anchor_drop_after_s: float = 3.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -288,6 +304,9 @@ class Cluster:
     first_sector: int
     sectors: int
     range_m: float  # nearest range
+    # An end of the cluster borders a nearer hit (something in front hides part of it) or the scan's edge: its
+    # extent, so its fitted center and radius, are not the whole body's.
+    occluded: bool = False
 
 
 _sector_cache: dict[tuple[int, float, float], FloatArray] = {}
@@ -334,7 +353,8 @@ def cluster_scan(
     lam = math.radians(params.break_angle_deg)
     limit = np.minimum(far, nxt) * (math.sin(inc) / math.sin(max(lam - inc, 1e-3))) + params.break_noise_m
     link = hit & hit[nxt_i] & (gap2 <= limit * limit)  # sector i continues into i + 1
-    if abs(n * scan.increment_deg - 360.0) > 1e-6:
+    full_circle = abs(n * scan.increment_deg - 360.0) <= 1e-6
+    if not full_circle:
         link[-1] = False  # not a full circle: the last sector does not wrap onto the first
     starts = hit.copy()
     starts[nxt_i] &= ~link
@@ -392,10 +412,19 @@ def cluster_scan(
     grow = radius - r_est  # pushed out to half the chord or the minimum: keep the near surface where it was seen
     cn = position_ne_m[0] + c_est[0] + grow * np.cos(mid)
     ce = position_ne_m[1] + c_est[1] + grow * np.sin(mid)
+    # Occluded: a sector just outside an end holds a nearer hit (of another cluster: the two are not linked), or
+    # the scan ends there (not a full circle).
+    fs, ls = members[first], members[last]
+    before, after = (fs - 1) % n, nxt_i[ls]
+    occluded = (hit[before] & (d[before] < d[fs])) | (hit[after] & (d[after] < d[ls]))
+    if not full_circle:
+        occluded |= (fs == 0) | (ls == n - 1)
+    if first.shape[0] == 1 and cnt[0] == n:
+        occluded[:] = False  # one cluster all around: no ends
     return [
-        Cluster((a_, b_), r_, f_, c_, m_)
-        for a_, b_, r_, f_, c_, m_ in zip(cn.tolist(), ce.tolist(), radius.tolist(), members[first].tolist(),
-                                          cnt.tolist(), d0.tolist(), strict=True)  # fmt: skip
+        Cluster((a_, b_), r_, f_, c_, m_, o_)
+        for a_, b_, r_, f_, c_, m_, o_ in zip(cn.tolist(), ce.tolist(), radius.tolist(), fs.tolist(), cnt.tolist(),
+                                              d0.tolist(), occluded.tolist(), strict=True)  # fmt: skip
     ]
 
 
@@ -411,7 +440,15 @@ def _next_index(n: int) -> IntArray:
 
 
 class ScanTracker:
-    """SENSED obstacles: clusters of the range scans, associated scan to scan, with an alpha-beta velocity."""
+    """SENSED obstacles: clusters of the range scans, associated scan to scan, with an alpha-beta velocity.
+
+    A cluster that is partly hidden (``Cluster.occluded``: a nearer hit beside it, or the scan's edge) shows only
+    part of its body, and its fitted center moves as more or less of it shows. Taken as measurements, such centers
+    gave a pole a velocity of 2-3 m/s while a RUAV flew in front of it (docs/avoidance.md, "The scan tracker"). So
+    a hidden cluster only keeps its track alive: the track coasts on its prediction and can grow, not shrink; the
+    first clear view after it resets the center without a velocity step, and only clear views in a row update the
+    velocity and count toward ``confirm_hits``.
+    """
 
     def __init__(self, params: ScanParams = ScanParams()) -> None:
         self.params = params
@@ -420,7 +457,9 @@ class ScanTracker:
         self._v = np.zeros((0, 2))
         self._r = np.zeros(0)
         self._seen = np.zeros(0, dtype=np.int64)
-        self._hits = np.zeros(0, dtype=np.int64)
+        self._hits = np.zeros(0, dtype=np.int64)  # clear views
+        self._clear = np.zeros(0, dtype=bool)  # the last view was clear: the next clear one may update the velocity
+        self._still = np.zeros(0, dtype=np.int64)  # clear static views in a row (anchor_hits: anchored)
         self._next_id = 1
         self._time_usec = 0
         self._cache: ObstacleSet | None = None
@@ -436,32 +475,53 @@ class ScanTracker:
         self._cache = None
         self._time_usec = max(self._time_usec, t)
         # drop the stale tracks
-        fresh = (t - self._seen) * 1e-6 <= p.drop_after_s
+        anchored = self._still >= p.anchor_hits
+        fresh = (t - self._seen) * 1e-6 <= np.where(anchored, p.anchor_drop_after_s, p.drop_after_s)
         if not fresh.all():
             self._select(fresh)
         k = len(clusters)
         meas_c = np.array([c.center_ne_m for c in clusters], dtype=float).reshape(k, 2)
         meas_r = np.array([c.radius_m for c in clusters], dtype=float)
+        hidden = np.array([c.occluded for c in clusters], dtype=bool)
         used = np.zeros(k, dtype=bool)
         nt = self._ids.shape[0]
         if nt and k:
             dt = np.maximum((t - self._seen) * 1e-6, 1e-3)  # (T,)
             pred = self._c + self._v * dt[:, None]
             dist = np.hypot(*(pred[:, None, :] - meas_c[None, :, :]).transpose(2, 0, 1))  # (T, K)
-            gate = p.gate_m + 0.5 * self._r
+            anchored = self._still >= p.anchor_hits
+            gate = np.where(anchored, p.anchor_gate_m + 0.25 * self._r, p.gate_m + 0.5 * self._r)
             dist = np.where(dist <= gate[:, None], dist, np.inf)
             for _ in range(min(nt, k)):  # greedy nearest-neighbour assignment
                 flat = int(np.argmin(dist))
                 i, j = divmod(flat, k)
                 if not math.isfinite(dist[i, j]):
                     break
-                res = meas_c[j] - pred[i]
-                self._c[i] = pred[i] + p.alpha * res
-                if self._hits[i] >= 1:
-                    self._v[i] = self._v[i] + (p.beta / dt[i]) * res
-                self._r[i] += p.radius_gain * (meas_r[j] - self._r[i])
+                if hidden[j]:  # part of the body: coast, and grow only
+                    self._c[i] = pred[i]
+                    self._r[i] += p.radius_gain * max(meas_r[j] - self._r[i], 0.0)
+                    self._clear[i] = False
+                elif anchored[i]:  # a fixed body: no velocity
+                    self._c[i] = pred[i] + p.anchor_alpha * (meas_c[j] - pred[i])
+                    self._r[i] += p.radius_gain * (meas_r[j] - self._r[i])
+                    self._hits[i] += 1
+                    self._clear[i] = True
+                else:
+                    res = meas_c[j] - pred[i]
+                    if self._clear[i]:
+                        self._c[i] = pred[i] + p.alpha * res
+                        if self._hits[i] >= 1:
+                            self._v[i] = self._v[i] + (p.beta / dt[i]) * res
+                    else:  # the first clear view after a hidden one: its center, no velocity step
+                        self._c[i] = meas_c[j]
+                    self._r[i] += p.radius_gain * (meas_r[j] - self._r[i])
+                    self._hits[i] += 1
+                    self._clear[i] = True
+                    slow = math.hypot(self._v[i, 0], self._v[i, 1]) < p.static_speed_m_s
+                    self._still[i] = self._still[i] + 1 if slow else 0
+                    if self._still[i] >= p.anchor_hits:
+                        self._v[i] = 0.0
                 self._seen[i] = t
-                self._hits[i] += 1
                 used[j] = True
                 dist[i, :] = np.inf
                 dist[:, j] = np.inf
@@ -474,16 +534,24 @@ class ScanTracker:
             self._v = np.vstack((self._v, np.zeros((m, 2))))
             self._r = np.r_[self._r, meas_r[new]]
             self._seen = np.r_[self._seen, np.full(m, t, dtype=np.int64)]
-            self._hits = np.r_[self._hits, np.ones(m, dtype=np.int64)]
+            self._hits = np.r_[self._hits, (~hidden[new]).astype(np.int64)]
+            self._clear = np.r_[self._clear, ~hidden[new]]
+            self._still = np.r_[self._still, (~hidden[new]).astype(np.int64)]
 
     def _select(self, keep: NDArray[np.bool_]) -> None:
         self._ids, self._c, self._v = self._ids[keep], self._c[keep], self._v[keep]
         self._r, self._seen, self._hits = self._r[keep], self._seen[keep], self._hits[keep]
+        self._clear, self._still = self._clear[keep], self._still[keep]
+
+    def anchored_ids(self) -> IntArray:
+        """The ids of the anchored tracks (fixed bodies: for ``fuse``)."""
+        return self._ids[self._still >= self.params.anchor_hits]
 
     def obstacles(self, now_usec: int) -> ObstacleSet:
         """The tracks seen within ``drop_after_s`` of ``now_usec``, extrapolated to it."""
         p = self.params
-        fresh = (now_usec - self._seen) * 1e-6 <= p.drop_after_s
+        life = np.where(self._still >= p.anchor_hits, p.anchor_drop_after_s, p.drop_after_s)
+        fresh = (now_usec - self._seen) * 1e-6 <= life
         speed = np.hypot(self._v[:, 0], self._v[:, 1])
         moving = (speed >= p.static_speed_m_s) & (self._hits >= p.confirm_hits)
         v = np.where(moving[:, None], self._v, 0.0)

@@ -456,11 +456,64 @@ def test_scan_tracker_tracks_a_mover_and_keeps_a_static_one_still() -> None:
     assert obs.centers_ne_m[i_st] == pytest.approx((20.0, 8.0), abs=0.5)
     assert tuple(obs.velocities_ne_m_s[i_st]) == (0.0, 0.0)
     assert obs.radii_m[i_st] == pytest.approx(2.5, abs=0.5)
-    # extrapolated between scans, dropped when unseen for a second
+    # extrapolated between scans; the mover dropped when unseen for a second, the anchored static one after 3 s
     assert tracker.obstacles(us + 500_000).centers_ne_m[i_mov] == pytest.approx((15.0, -1.0), abs=0.5)
-    assert len(tracker.obstacles(us + 1_100_000)) == 0
+    later = tracker.obstacles(us + 1_100_000)
+    assert len(later) == 1 and later.centers_ne_m[0] == pytest.approx((20.0, 8.0), abs=0.5)
     tracker.update(cast_scan(us + 1_200_000, ORIGIN, 0.0, []), ORIGIN, 0.0)
+    assert len(tracker) == 1
+    assert len(tracker.obstacles(us + 3_100_000)) == 0
+    tracker.update(cast_scan(us + 3_200_000, ORIGIN, 0.0, []), ORIGIN, 0.0)
     assert len(tracker) == 0
+
+
+def test_scan_cluster_marks_a_body_partly_hidden_behind_a_nearer_one() -> None:
+    pole, front = (20.0, 0.0, 3.0), (8.0, 1.6, 0.8)  # the front one covers the pole's eastern half
+    clusters = cluster_scan(cast_scan(0, ORIGIN, 0.0, [pole, front]), ORIGIN, 0.0)
+    assert len(clusters) == 2
+    far, near = sorted(clusters, key=lambda c: -c.range_m)
+    assert far.occluded and not near.occluded
+    assert not any(c.occluded for c in cluster_scan(cast_scan(0, ORIGIN, 0.0, [pole]), ORIGIN, 0.0))
+    # a scan of 180 deg: a body at its first sector may go on beyond it
+    half = cast_scan(0, ORIGIN, 0.0, [(12.0, 0.5, 2.0), (12.0, 12.0, 1.0)])
+    half = ObstacleScan(0, half.distances_m[:36], max_distance_m=half.max_distance_m)
+    (edge, inside) = sorted(cluster_scan(half, ORIGIN, 0.0), key=lambda c: c.first_sector)
+    assert edge.first_sector == 0 and edge.occluded and not inside.occluded
+
+
+def test_scan_tracker_keeps_a_pole_still_while_a_mover_crosses_in_front() -> None:
+    """A hidden cluster's center moves with what shows of it; the pole's track must not take that as motion."""
+    tracker, pole = ScanTracker(), (20.0, 0.0, 2.8)
+    for i in range(81):  # the vehicle hovers; from 3 s a 0.8 m body crosses 8 m in front at 4 m/s
+        t = 0.1 * i
+        us = int(t * 1e6)
+        circles = [pole] + ([(9.0, -10.0 + 4.0 * (t - 3.0), 0.8)] if t >= 3.0 else [])
+        tracker.update(cast_scan(us, ORIGIN, 0.0, circles), ORIGIN, 0.0, us)
+        obs = tracker.obstacles(us)
+        at_pole = np.hypot(*(obs.centers_ne_m - pole[:2]).T) < 1.5
+        assert np.count_nonzero(at_pole) == 1, f"the pole as one track at {t:.1f} s"
+        assert not np.any(obs.velocities_ne_m_s[at_pole]), f"the pole still at {t:.1f} s"
+        if i == 29:
+            pole_id = int(obs.ids[at_pole][0])
+    assert int(obs.ids[at_pole][0]) == pole_id, "the same track throughout"
+    mover = ~at_pole
+    assert np.count_nonzero(mover) == 1 and obs.velocities_ne_m_s[mover][0] == pytest.approx((0.0, 4.0), abs=0.5)
+
+
+def test_scan_tracker_keeps_an_anchored_pole_through_a_mover_run_together_with_it() -> None:
+    """A mover brushing past a pole runs into one cluster with it; the pole's track must not leave with the mover."""
+    tracker, pole = ScanTracker(), (15.0, 0.0, 2.0)
+    for i in range(81):  # from 2 s a 1.5 m body passes 0.5 m beside the pole, north to south, at 3 m/s
+        t = 0.1 * i
+        us = int(t * 1e6)
+        circles = [pole] + ([(15.0 + 12.0 - 3.0 * (t - 2.0), 4.0, 1.5)] if t >= 2.0 else [])
+        tracker.update(cast_scan(us, ORIGIN, 0.0, circles), ORIGIN, 0.0, us)
+        obs = tracker.obstacles(us)
+        near = np.hypot(*(obs.centers_ne_m - pole[:2]).T) < 1.0
+        assert np.count_nonzero(near & ~np.any(obs.velocities_ne_m_s, axis=1)) >= 1, f"the pole kept at {t:.1f} s"
+        if i == 19:
+            pole_id = int(obs.ids[near][0])
+    assert pole_id in obs.ids.tolist(), "the pole's track kept throughout"
 
 
 # --- the picture: traffic, fence, fusion ------------------------------------------------------------------------
@@ -540,3 +593,14 @@ def test_fuse_takes_a_cluster_overlapping_a_traffic_target_for_that_target() -> 
     i_t = int(np.flatnonzero(pic.source == TRAFFIC)[0])
     assert pic.radii_m[i_t] == pytest.approx(R_VEH), "a cluster off its center does not give it its size"
     assert pic.centers_ne_m[int(np.flatnonzero(pic.source == SENSED)[0])] == pytest.approx((10.0, 15.5))
+
+
+def test_fuse_keeps_an_anchored_scan_track_beside_a_moving_target() -> None:
+    # a pole (scan track 3, anchored) 2.4 m from a passing transponder-carrying mover: the circles overlap
+    traffic = mover((10.0, 10.0), (0.0, 3.0), R_VEH, 0x100002)
+    sensed = ObstacleSet.build([(10.0, 12.4)], [1.1], None, SENSED, 0, [3])
+    assert len(fuse(None, sensed, traffic)) == 1, "without history the overlap makes them one body"
+    pic = fuse(None, sensed, traffic, anchored_ids=np.array([3]))
+    assert sorted(pic.source.tolist()) == [SENSED, TRAFFIC], "a fixed body is not the mover passing it"
+    hovering = mover((10.0, 10.0), (0.0, 0.0), R_VEH, 0x100002)
+    assert len(fuse(None, sensed, hovering, anchored_ids=np.array([3]))) == 1, "a target standing still may be it"

@@ -276,12 +276,15 @@ def test_orca_builds_its_polygons_again_only_when_the_static_obstacles_change() 
 
 
 class _Fixed:
-    """An avoider that always commands one velocity (how the commander points the nose, whatever the algorithm)."""
+    """An avoider that always commands one velocity (how the commander points the nose, whatever the algorithm), or
+    with None passes the guidance's through, inactive."""
 
-    def __init__(self, velocity_ne_m_s: tuple[float, float]) -> None:
+    def __init__(self, velocity_ne_m_s: tuple[float, float] | None) -> None:
         self.params, self.velocity = None, velocity_ne_m_s
 
     def update(self, *args: object, **kwargs: object) -> AvoidanceCommand:
+        if self.velocity is None:
+            return AvoidanceCommand(velocity_ne_m_s=args[2], active=False)
         return AvoidanceCommand(velocity_ne_m_s=self.velocity, active=True)
 
     def reset(self) -> None:
@@ -304,3 +307,24 @@ def test_the_nose_follows_an_avoiding_course_but_not_one_that_backs_off() -> Non
     assert yaws["aside"] == pytest.approx(math.radians(45.0))  # along the avoiding course
     assert yaws["back"] == pytest.approx(0.0, abs=1e-9)  # backing off: the nose stays on the leg (north)
     assert yaws["slow"] == pytest.approx(0.0, abs=1e-9)  # too slow to have a course
+
+
+def test_the_leg_goes_on_from_where_the_avoidance_ends() -> None:
+    """Once the avoider lets go, the leg restarts at the vehicle: straight for its end, not back onto the old line."""
+    from fcc.commander import Commander
+    from fcc.nav_state import NavState
+
+    def at(n: float, e: float) -> NavState:
+        return NavState(0, (n, e, -10.0), (5.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+    c = Commander()
+    c.avoider, c.picture = _Fixed((3.0, 3.0)), ObstacleSet.build([(10.0, 0.0)], [1.0])
+    c._leg_start = (0.0, 0.0)
+    c._fly_to(at(10.0, 8.0), (60.0, 0.0), -10.0, stop=True)  # avoiding, 8 m east of the leg
+    assert c._leg_start == (0.0, 0.0), "the leg is kept while the avoider flies"
+    c.avoider = _Fixed(None)
+    sp = c._fly_to(at(20.0, 8.0), (60.0, 0.0), -10.0, stop=True)  # let go at (20, 8)
+    assert c._leg_start == (20.0, 8.0)
+    sp = c._fly_to(at(21.0, 8.0), (60.0, 0.0), -10.0, stop=True)
+    assert math.atan2(sp.velocity_ne_m_s[1], sp.velocity_ne_m_s[0]) == pytest.approx(math.atan2(-8.0, 39.0), abs=0.02)
+    assert c._leg_start == (20.0, 8.0), "and only once"
