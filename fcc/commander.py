@@ -59,6 +59,7 @@ class CommanderParams:
     gcs_failsafe_action: int = 2  # 0 none, 1 RTL always, 2 RTL unless in a mission
     guidance: GuidanceParams = GuidanceParams()
     estimate_hold_s: float = 5.0  # HOLD this long on an untrusted estimate, then LAND (FS_EKF_HOLD_S)
+    restart_leg_after_avoid: bool = True  # the leg restarts where the avoider lets go (NAV_OA_RESTART)
 
 
 class CommandResult(Enum):
@@ -486,7 +487,7 @@ class Commander:
             avoiding = avoid.active
         else:
             avoiding = False
-        if self._avoiding and not avoiding:
+        if self._avoiding and not avoiding and self.params.restart_leg_after_avoid:
             # The avoidance is over: the leg goes on from here, straight for its end, not back onto the line it
             # left (the return swung across the line and back; ArduPilot re-originates its leg the same way).
             self._leg_start = (nav.position_ned_m[0], nav.position_ned_m[1])

@@ -328,3 +328,12 @@ def test_the_leg_goes_on_from_where_the_avoidance_ends() -> None:
     sp = c._fly_to(at(21.0, 8.0), (60.0, 0.0), -10.0, stop=True)
     assert math.atan2(sp.velocity_ne_m_s[1], sp.velocity_ne_m_s[0]) == pytest.approx(math.atan2(-8.0, 39.0), abs=0.02)
     assert c._leg_start == (20.0, 8.0), "and only once"
+    # NAV_OA_RESTART 0: back onto the line it left
+    from fcc.commander import CommanderParams
+
+    kept = Commander(CommanderParams(restart_leg_after_avoid=False))
+    kept.avoider, kept.picture, kept._leg_start = _Fixed((3.0, 3.0)), c.picture, (0.0, 0.0)
+    kept._fly_to(at(10.0, 8.0), (60.0, 0.0), -10.0, stop=True)
+    kept.avoider = _Fixed(None)
+    kept._fly_to(at(20.0, 8.0), (60.0, 0.0), -10.0, stop=True)
+    assert kept._leg_start == (0.0, 0.0)
