@@ -187,7 +187,7 @@ def merge(*sets: ObstacleSet) -> ObstacleSet:
     )
 
 
-_STILL_M_S = 0.4  # a traffic target slower than this may be the anchored scan track it overlaps (ScanParams)
+STATIC_SPEED_M_S = 0.4  # slower is standing still: a scan track reported static, a target that may be one
 _EMPTY = ObstacleSet.empty()  # fuse's stand-in for a source left out (read-only, and never what fuse returns)
 
 
@@ -225,7 +225,7 @@ def fuse(
             same = d < traffic.radii_m[None, :] + sensed.radii_m[:, None] + margin_m
             if same.any() and len(anchored_ids):
                 fixed = np.isin(sensed.ids, anchored_ids)
-                same &= ~(fixed[:, None] & (np.abs(traffic.vz) >= _STILL_M_S)[None, :])
+                same &= ~(fixed[:, None] & (np.abs(traffic.vz) >= STATIC_SPEED_M_S)[None, :])
             if same.any():
                 keep &= ~np.any(same, axis=1)
                 centered = d < traffic.radii_m[None, :] + margin_m  # only a cluster on it tells its size
@@ -284,7 +284,7 @@ class ScanParams:
     beta: float = 0.08  # velocity gain
     radius_gain: float = 0.3  # low-pass of the radius
     drop_after_s: float = 1.0  # a track not seen for this long is dropped
-    static_speed_m_s: float = 0.4  # a track slower than this is reported static (velocity 0)
+    static_speed_m_s: float = STATIC_SPEED_M_S  # a track slower than this is reported static (velocity 0)
     confirm_hits: int = 3  # scans before a track's velocity is trusted
     # A track seen clear and static this many scans in a row is anchored: a fixed body. Its velocity stays zero, it
     # takes only measurements close to it (anchor_gate_m + a quarter of its radius) with a smaller gain, and it
@@ -444,10 +444,11 @@ class ScanTracker:
 
     A cluster that is partly hidden (``Cluster.occluded``: a nearer hit beside it, or the scan's edge) shows only
     part of its body, and its fitted center moves as more or less of it shows. Taken as measurements, such centers
-    gave a pole a velocity of 2-3 m/s while a RUAV flew in front of it (docs/avoidance.md, "The scan tracker"). So
+    gave a pole a velocity of 2-3 m/s while a RUAV flew in front of it (docs/avoidance.md, "Hidden clusters"). So
     a hidden cluster only keeps its track alive: the track coasts on its prediction and can grow, not shrink; the
     first clear view after it resets the center without a velocity step, and only clear views in a row update the
-    velocity and count toward ``confirm_hits``.
+    velocity and count toward ``confirm_hits``. A track seen clear and still ``anchor_hits`` times in a row is
+    anchored, a fixed body (``ScanParams``; "Anchored tracks").
     """
 
     def __init__(self, params: ScanParams = ScanParams()) -> None:
@@ -475,8 +476,7 @@ class ScanTracker:
         self._cache = None
         self._time_usec = max(self._time_usec, t)
         # drop the stale tracks
-        anchored = self._still >= p.anchor_hits
-        fresh = (t - self._seen) * 1e-6 <= np.where(anchored, p.anchor_drop_after_s, p.drop_after_s)
+        fresh = (t - self._seen) * 1e-6 <= self._life_s()
         if not fresh.all():
             self._select(fresh)
         k = len(clusters)
@@ -489,7 +489,7 @@ class ScanTracker:
             dt = np.maximum((t - self._seen) * 1e-6, 1e-3)  # (T,)
             pred = self._c + self._v * dt[:, None]
             dist = np.hypot(*(pred[:, None, :] - meas_c[None, :, :]).transpose(2, 0, 1))  # (T, K)
-            anchored = self._still >= p.anchor_hits
+            anchored = self._anchored()
             gate = np.where(anchored, p.anchor_gate_m + 0.25 * self._r, p.gate_m + 0.5 * self._r)
             dist = np.where(dist <= gate[:, None], dist, np.inf)
             for _ in range(min(nt, k)):  # greedy nearest-neighbour assignment
@@ -508,10 +508,9 @@ class ScanTracker:
                     self._clear[i] = True
                 else:
                     res = meas_c[j] - pred[i]
-                    if self._clear[i]:
+                    if self._clear[i]:  # (so seen clear before: a velocity step is a measured one)
                         self._c[i] = pred[i] + p.alpha * res
-                        if self._hits[i] >= 1:
-                            self._v[i] = self._v[i] + (p.beta / dt[i]) * res
+                        self._v[i] = self._v[i] + (p.beta / dt[i]) * res
                     else:  # the first clear view after a hidden one: its center, no velocity step
                         self._c[i] = meas_c[j]
                     self._r[i] += p.radius_gain * (meas_r[j] - self._r[i])
@@ -543,15 +542,23 @@ class ScanTracker:
         self._r, self._seen, self._hits = self._r[keep], self._seen[keep], self._hits[keep]
         self._clear, self._still = self._clear[keep], self._still[keep]
 
+    def _anchored(self) -> NDArray[np.bool_]:
+        return self._still >= self.params.anchor_hits
+
+    def _life_s(self) -> FloatArray:
+        """How long each track lives unseen."""
+        p = self.params
+        return np.where(self._anchored(), p.anchor_drop_after_s, p.drop_after_s)
+
     def anchored_ids(self) -> IntArray:
         """The ids of the anchored tracks (fixed bodies: for ``fuse``)."""
-        return self._ids[self._still >= self.params.anchor_hits]
+        return self._ids[self._anchored()]
 
     def obstacles(self, now_usec: int) -> ObstacleSet:
-        """The tracks seen within ``drop_after_s`` of ``now_usec``, extrapolated to it."""
+        """The tracks seen within ``drop_after_s`` of ``now_usec`` (``anchor_drop_after_s`` when anchored),
+        extrapolated to it."""
         p = self.params
-        life = np.where(self._still >= p.anchor_hits, p.anchor_drop_after_s, p.drop_after_s)
-        fresh = (now_usec - self._seen) * 1e-6 <= life
+        fresh = (now_usec - self._seen) * 1e-6 <= self._life_s()
         speed = np.hypot(self._v[:, 0], self._v[:, 1])
         moving = (speed >= p.static_speed_m_s) & (self._hits >= p.confirm_hits)
         v = np.where(moving[:, None], self._v, 0.0)
