@@ -40,6 +40,11 @@ def part_path(path: Path) -> Path:
     return path.with_name(path.name + ".part.npy")
 
 
+def _first_part_path(path: Path) -> Path:
+    """Where the first flush writes the part before it appears under its own name."""
+    return path.with_name(path.name + ".part.npy.tmp")
+
+
 class TruthLog:
     def __init__(self, path: Path | None, rate_hz: float = 50.0, flush_every_s: float = 1.0) -> None:
         """``path`` None: kept in memory only (``as_arrays``), never written (the sweep's in-process lane)."""
@@ -55,7 +60,7 @@ class TruthLog:
         self._started = False  # the file (or the part) begun with its header
         self.flushes = 0
         if self.path is not None:
-            for stale in (self.path, part_path(self.path)):
+            for stale in (self.path, part_path(self.path), _first_part_path(self.path)):
                 stale.unlink(missing_ok=True)
 
     def record(self, samples: Sequence[TruthSample]) -> None:
@@ -116,10 +121,16 @@ class TruthLog:
     def _append_part(self, rows: list[tuple[float, ...]]) -> None:
         part = part_path(self.path)
         if not self._started:
+            # The first rows go in with their header under another name, then the part appears whole: a reader
+            # never sees a begun part with no rows.
             part.parent.mkdir(parents=True, exist_ok=True)
-            with part.open("wb") as f:
-                f.write(_part_header(0))
+            first = _first_part_path(self.path)
+            with first.open("wb") as f:
+                f.write(_part_header(len(self._rows)))
+                f.write(_table(rows).tobytes())
+            os.replace(first, part)
             self._started = True
+            return
         with part.open("r+b") as f:
             f.seek(0, os.SEEK_END)
             f.write(_table(rows).tobytes())  # C order: whole rows

@@ -18,7 +18,7 @@ import pytest
 
 import gcs
 from gcs import items as it
-from plant.truth_log import load_truth_log
+from plant.truth_log import load_truth_log, part_path
 from tests.gcs.helpers import free_udp_port
 
 pytestmark = pytest.mark.hil
@@ -210,7 +210,7 @@ def test_gcs_lost_returns_home_and_a_returning_gcs_sees_it(tmp_path: Path) -> No
             time.sleep(0.5)
         bench.plant.send_signal(signal.SIGUSR1)
         assert v.takeoff(8.0).accepted
-        bench.wait(lambda: v.state.mode_name == "HOLD", 120, "the hover after take-off")
+        bench.wait(lambda: hovering_at(v, 8.0), 120, "the hover after take-off")
         port = bench.links[1].conn.port.getsockname()[1]
         bench.links[1].close()  # the GCS goes away: no more HEARTBEATs
         time.sleep(5.0 + 3.0)  # FS_GCS_TIMEOUT_S and some
@@ -234,6 +234,19 @@ def arm_when_ready(v: gcs.Vehicle, timeout_s: float = 60.0) -> None:
         time.sleep(0.5)
 
 
+def hovering_at(v: gcs.Vehicle, alt_m: float) -> bool:
+    """HOLD at the take-off's altitude: a vehicle armed on the ground is in HOLD too, before it climbs."""
+    return v.state.mode_name == "HOLD" and (v.state.position.relative_alt_m or 0.0) > 0.8 * alt_m
+
+
+def logged_above(truth: Path, alt_m: float) -> bool:
+    """The truth log on disk ends above ``alt_m`` (False while the plant has not flushed a row yet)."""
+    if not (truth.exists() or part_path(truth).exists()):
+        return False
+    down_m = load_truth_log(truth)["down_m"]
+    return down_m.size > 0 and -down_m[-1] > alt_m
+
+
 def test_plant_killed_fcc_stays_up_and_flies_again_on_a_new_plant(tmp_path: Path) -> None:
     """ruav-fcc --hil-reopen: the plant SIGKILLed under a hovering vehicle; the HIL-silent failsafe trips (its
     STATUSTEXT), the FCC stays up and keeps answering its GCS; a new plant on the same line resynchronises it
@@ -244,10 +257,10 @@ def test_plant_killed_fcc_stays_up_and_flies_again_on_a_new_plant(tmp_path: Path
         arm_when_ready(v)
         bench.plant.send_signal(signal.SIGUSR1)
         assert v.takeoff(6.0).accepted
-        bench.wait(lambda: v.state.mode_name == "HOLD", 120, "the hover")
+        bench.wait(lambda: hovering_at(v, 6.0), 120, "the hover")
         alt_before_kill = v.state.position.relative_alt_m
         # The log is on disk once a second of wall clock: wait for a flush that holds the hover, then kill.
-        bench.wait(lambda: -load_truth_log(bench.truth)["down_m"][-1] > 0.5 * alt_before_kill, 30, "the logged hover")
+        bench.wait(lambda: logged_above(bench.truth, 0.5 * alt_before_kill), 30, "the logged hover")
         bench.plant.send_signal(signal.SIGKILL)
         bench.plant.wait(timeout=10)
         left = load_truth_log(bench.truth)  # what the killed plant left: numpy reads it, up to its last flush
@@ -263,7 +276,7 @@ def test_plant_killed_fcc_stays_up_and_flies_again_on_a_new_plant(tmp_path: Path
         v.wait(lambda s: not s.armed, 60, "the disarm on the new simulation's reset")
         arm_when_ready(v)
         assert v.takeoff(6.0).accepted
-        bench.wait(lambda: v.state.mode_name == "HOLD" and (v.state.position.relative_alt_m or 0) > 5.0, 300,
+        bench.wait(lambda: hovering_at(v, 6.0), 300,
                    f"the new take-off ({bench.status_texts(1)[-6:]})")  # fmt: skip
         texts = bench.status_texts(1)
     finally:

@@ -44,13 +44,16 @@ def test_a_flush_appends_only_the_new_rows(tmp_path: Path) -> None:
     """The part file grows by the new rows' bytes at each flush: a flush costs its new rows, not the whole log."""
     log = TruthLog(tmp_path / "t.npz", flush_every_s=3600.0)
     sizes = []
+    assert not part_path(log.path).exists(), "no part before the first flush"
     for _ in range(3):
         _fill(log, 250)
         before = len(log._rows) - log._flushed_rows
         log.flush()
         sizes.append((before, part_path(log.path).stat().st_size))
     grown = [b - a for (_, a), (_, b) in zip(sizes, sizes[1:], strict=False)]
+    assert sizes[0][1] == 128 + sizes[0][0] * len(COLUMNS) * 8, "the first part appears with its rows"
     assert grown == [rows * len(COLUMNS) * 8 for rows, _ in sizes[1:]]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [part_path(log.path).name], "no temporary file left"
     assert load_truth_log(log.path)["time_s"].size == len(log._rows)
 
 
@@ -73,6 +76,7 @@ def test_a_new_log_removes_what_a_previous_run_left(tmp_path: Path) -> None:
     _fill(first, 100)
     first.flush()  # killed here: its part stays
     (tmp_path / "t.npz").write_bytes(b"an older run")
+    (tmp_path / "t.npz.part.npy.tmp").write_bytes(b"a first flush killed before it appeared")
     second = TruthLog(tmp_path / "t.npz", flush_every_s=3600.0)
     assert list(tmp_path.iterdir()) == []
     _fill(second, 10)
