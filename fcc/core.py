@@ -141,7 +141,8 @@ class FlightComputer:
         if not _scan_ok(scan):
             self.counters.inputs_rejected += 1
             return
-        self.tracker.update(scan, (nav.position_ned_m[0], nav.position_ned_m[1]), nav.yaw_rad, nav.time_usec)
+        known = self.known if int(self.params.get("OA_SOURCES")) & KNOWN else None  # the fence's hits are its own
+        self.tracker.update(scan, (nav.position_ned_m[0], nav.position_ned_m[1]), nav.yaw_rad, nav.time_usec, known)
         self._picture_stale = True
 
     def on_traffic(self, report: TrafficReport) -> None:

@@ -30,6 +30,7 @@ FAMILIES = ("static-known", "static-sensed", "crossing", "movers", "mixed")
 CLEAR_M = 6.0  # starts, waypoints and landing points from any obstacle surface or mover path
 SPACING_M = 10.0  # between starts, and between landing points
 GAP_M = 6.0  # between cylinders, surface to surface
+MOVER_POLE_GAP_M = 0.5  # between a mover's body and a cylinder, surface to surface, along its whole path
 ALT_M = 10.0  # every RUAV flies at this height (so they all meet)
 SPEED_M_S = 5.0
 HOME = (47.397742, 8.545594, 488.0)
@@ -82,6 +83,13 @@ def _clear_of(points: list[NE], cyl: list[Cylinder], movers: list[Mover]) -> boo
             if _seg_dist(p, *m.path_ne_m) - m.radius_m < CLEAR_M:
                 return False
     return True
+
+
+def _movers_pass_the_poles(cyl: list[Cylinder], movers: list[Mover]) -> bool:
+    """Every mover's path keeps its body MOVER_POLE_GAP_M off every cylinder: a mover does not fly through a
+    pole (mixed-s100-00134 had one pass 1.75 m from a 2.21 m pole's center, bodies overlapping)."""
+    return all(_seg_dist(c.center_ne_m, *m.path_ne_m) - c.radius_m - m.radius_m >= MOVER_POLE_GAP_M
+               for m in movers for c in cyl)  # fmt: skip
 
 
 def _spaced(points: list[NE], d: float) -> bool:
@@ -192,7 +200,7 @@ def generate(family: str, seed: int, index: int, attempts: int = 200) -> str:
     rng = np.random.default_rng([seed, FAMILIES.index(family), index])
     for _ in range(attempts):
         routes, cyl, movers = _draw(family, rng)
-        if not _ok(routes) or not _clear_of(_points(routes), cyl, movers):
+        if not _ok(routes) or not _clear_of(_points(routes), cyl, movers) or not _movers_pass_the_poles(cyl, movers):
             continue
         if family.startswith("static") and not cyl:
             continue

@@ -285,7 +285,13 @@ class ScanParams:
     radius_gain: float = 0.3  # low-pass of the radius
     drop_after_s: float = 1.0  # a track not seen for this long is dropped
     static_speed_m_s: float = STATIC_SPEED_M_S  # a track slower than this is reported static (velocity 0)
+    # ... plus this per metre of range: a far cluster of one or two 5 deg sectors (2.6 m wide at 30 m) and the
+    # estimate's heading error in turns move a pole's center by metres ("Far tracks" in docs/avoidance.md)
+    static_speed_per_m: float = 0.05
     confirm_hits: int = 3  # scans before a track's velocity is trusted
+    # A center this far off the prediction is a jump, not motion (a mover's 3 m/s is 0.3 m a scan): two bodies run
+    # together in the scan or parted again; the center is taken, the velocity left as it was.
+    jump_m: float = 1.5
     # A track seen clear and static this many scans in a row is anchored: a fixed body. Its velocity stays zero, it
     # takes only measurements close to it (anchor_gate_m + a quarter of its radius) with a smaller gain, and it
     # outlives anchor_drop_after_s unseen (hidden behind a mover, or run together with one in the scan).
@@ -293,6 +299,10 @@ class ScanParams:
     anchor_gate_m: float = 1.0
     anchor_alpha: float = 0.2
     anchor_drop_after_s: float = 3.0
+    # A hit this close to a known obstacle's surface is that obstacle: range noise and the fence's placement, and
+    # per metre of range the estimate's heading error (in turns 2-6 deg: docs/avoidance.md).
+    known_margin_m: float = 0.5
+    known_margin_per_m: float = 0.06
 
 
 @dataclass(frozen=True, slots=True)
@@ -323,9 +333,15 @@ def _sector_angles(n: int, offset_deg: float, increment_deg: float) -> FloatArra
 
 
 def cluster_scan(
-    scan: ObstacleScan, position_ne_m: NE, yaw_rad: float, params: ScanParams = ScanParams()
+    scan: ObstacleScan, position_ne_m: NE, yaw_rad: float, params: ScanParams = ScanParams(),
+    known: ObstacleSet | None = None,
 ) -> list[Cluster]:
     """The scan's hits as circles in NE, vectorized over the sectors (and over the clusters).
+
+    Hits within ``params.known_margin_m`` of a ``known`` obstacle's surface are that obstacle seen (the fence gives
+    it exactly): they form no cluster, though a cluster beside one of them still counts as hidden by it. Clustered
+    with the rest, two known poles seen nearly in line ran together into one large cluster whose center moved
+    with the view: a mover between them that was not there (docs/avoidance.md, "Known obstacles in the scan").
 
     Adjacent sectors with hits form one cluster (wrapping around when the scan covers 360 deg) unless the gap
     between their points is a range jump: longer than the adaptive breakpoint distance of Borges and Aldon,
@@ -346,6 +362,14 @@ def cluster_scan(
     if n == 0 or not np.count_nonzero(hit):
         return []
     inc = math.radians(scan.increment_deg)
+    body = scan.frame is ScanFrame.BODY
+    angles = _sector_angles(n, scan.angle_offset_deg, scan.increment_deg) + (yaw_rad if body else 0.0)
+    seen_known = np.zeros(n, dtype=bool)
+    if known is not None and len(known):
+        seen_known = hit & _on_known(d, angles, position_ne_m, known, params.known_margin_m, params.known_margin_per_m)
+        hit = hit & ~seen_known
+        if not np.count_nonzero(hit):
+            return []
     nxt_i = _next_index(n)
     far = np.where(hit, d, 1e6)  # finite stand-ins, so no inf - inf below
     nxt = far[nxt_i]
@@ -371,8 +395,7 @@ def cluster_scan(
     count = cnt.astype(float)
     d0 = np.minimum.reduceat(dm, first)
     half = 0.5 * (count - 1.0) * inc  # angle from the middle bearing to an end sector
-    body = scan.frame is ScanFrame.BODY
-    a_m = _sector_angles(n, scan.angle_offset_deg, scan.increment_deg)[members] + (yaw_rad if body else 0.0)
+    a_m = angles[members]
     xy = dm * np.vstack((np.cos(a_m), np.sin(a_m)))  # (2, M) the hits, NE, relative to the vehicle
     end_gap = xy[:, last] - xy[:, first]
     chord = np.hypot(end_gap[0], end_gap[1])
@@ -416,7 +439,8 @@ def cluster_scan(
     # the scan ends there (not a full circle).
     fs, ls = members[first], members[last]
     before, after = (fs - 1) % n, nxt_i[ls]
-    occluded = (hit[before] & (d[before] < d[fs])) | (hit[after] & (d[after] < d[ls]))
+    solid = hit | seen_known
+    occluded = (solid[before] & (d[before] < d[fs])) | (solid[after] & (d[after] < d[ls]))
     if not full_circle:
         occluded |= (fs == 0) | (ls == n - 1)
     if first.shape[0] == 1 and cnt[0] == n:
@@ -426,6 +450,17 @@ def cluster_scan(
         for a_, b_, r_, f_, c_, m_, o_ in zip(cn.tolist(), ce.tolist(), radius.tolist(), fs.tolist(), cnt.tolist(),
                                               d0.tolist(), occluded.tolist(), strict=True)  # fmt: skip
     ]
+
+
+def _on_known(
+    d: FloatArray, angles: FloatArray, position_ne_m: NE, known: ObstacleSet, margin_m: float, per_m: float
+) -> NDArray[np.bool_]:
+    """Which rays' points lie within ``margin_m`` + ``per_m`` x range of a known obstacle's surface (NaN and inf
+    ranges: none)."""
+    finite = np.where(np.isfinite(d), d, 0.0)
+    pts = complex(position_ne_m[0], position_ne_m[1]) + finite * np.exp(1j * angles)
+    gap = np.abs(pts[:, None] - known.z[None, :]) - known.radii_m[None, :]  # (n, K)
+    return np.isfinite(d) & np.any(gap <= (margin_m + per_m * finite)[:, None], axis=1)
 
 
 _next_cache: dict[int, IntArray] = {}
@@ -463,18 +498,22 @@ class ScanTracker:
         self._still = np.zeros(0, dtype=np.int64)  # clear static views in a row (anchor_hits: anchored)
         self._next_id = 1
         self._time_usec = 0
+        self._own = np.zeros(2)  # where the last scan was taken from (the static test's range)
         self._cache: ObstacleSet | None = None
 
     def __len__(self) -> int:
         return int(self._ids.shape[0])
 
-    def update(self, scan: ObstacleScan, position_ne_m: NE, yaw_rad: float, time_usec: int | None = None) -> None:
-        """One scan, taken at ``time_usec`` (default: the scan's own) from ``position_ne_m`` with ``yaw_rad``."""
+    def update(self, scan: ObstacleScan, position_ne_m: NE, yaw_rad: float, time_usec: int | None = None,
+               known: ObstacleSet | None = None) -> None:  # fmt: skip
+        """One scan, taken at ``time_usec`` (default: the scan's own) from ``position_ne_m`` with ``yaw_rad``; the
+        hits on ``known`` obstacles are left out (``cluster_scan``)."""
         p = self.params
         t = int(scan.time_usec if time_usec is None else time_usec)
-        clusters = cluster_scan(scan, position_ne_m, yaw_rad, p)
+        clusters = cluster_scan(scan, position_ne_m, yaw_rad, p, known)
         self._cache = None
         self._time_usec = max(self._time_usec, t)
+        self._own = np.array(position_ne_m[:2], dtype=float)
         # drop the stale tracks
         fresh = (t - self._seen) * 1e-6 <= self._life_s()
         if not fresh.all():
@@ -508,10 +547,11 @@ class ScanTracker:
                     self._clear[i] = True
                 else:
                     res = meas_c[j] - pred[i]
-                    if self._clear[i]:  # (so seen clear before: a velocity step is a measured one)
+                    # seen clear before, and no jump: the residual is motion (a velocity step is a measured one)
+                    if self._clear[i] and res[0] * res[0] + res[1] * res[1] <= p.jump_m * p.jump_m:
                         self._c[i] = pred[i] + p.alpha * res
                         self._v[i] = self._v[i] + (p.beta / dt[i]) * res
-                    else:  # the first clear view after a hidden one: its center, no velocity step
+                    else:  # the first clear view after a hidden one, or a jump: its center, no velocity step
                         self._c[i] = meas_c[j]
                     self._r[i] += p.radius_gain * (meas_r[j] - self._r[i])
                     self._hits[i] += 1
@@ -560,7 +600,8 @@ class ScanTracker:
         p = self.params
         fresh = (now_usec - self._seen) * 1e-6 <= self._life_s()
         speed = np.hypot(self._v[:, 0], self._v[:, 1])
-        moving = (speed >= p.static_speed_m_s) & (self._hits >= p.confirm_hits)
+        gap = np.maximum(np.hypot(*(self._c - self._own).T) - self._r, 0.0)
+        moving = (speed >= p.static_speed_m_s + p.static_speed_per_m * gap) & (self._hits >= p.confirm_hits)
         v = np.where(moving[:, None], self._v, 0.0)
         c = self._c + v * ((now_usec - self._seen) * 1e-6)[:, None]
         return ObstacleSet.build(c[fresh], self._r[fresh], v[fresh], SENSED, self._seen[fresh], self._ids[fresh],

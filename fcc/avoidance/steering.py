@@ -72,6 +72,7 @@ class AvoidanceParams:
     turn_accel_m_s2: float = 3.0  # how fast the vehicle changes its velocity: its path while turning is predicted
     crowd_speed_fraction: float = 0.5  # right of way kept through other movers: at most this share of the speed
     crowd_horizon_s: float = _CROWD.horizon_s  # the movers' guard: no command into a mover's E_br this soon (0: off)
+    force_check: bool = True  # the OAA's force left out where it would turn the command into another E_br (rule 17)
     # the last guard (fcc/avoidance/stopping.py): no approach faster than a stop short of stop_clearance_m allows
     stop_accel_m_s2: float = _STOP.brake_accel_m_s2
     stop_reaction_s: float = _STOP.reaction_s
@@ -529,6 +530,20 @@ def passed(
     return not moving and abs(loc.imag) >= r + p.half_width_m + p.release_margin_m
 
 
+def _pushed_into_another(
+    zp: complex, pushed: complex, aim: Detection, cur: Detection, obstacles: ObstacleSet, p: AvoidanceParams,
+    side: int, speed: float, d: np.ndarray, e: np.ndarray,
+) -> bool:
+    """Beyond the paper (rule 17): whether the OAA's force turns the command into another obstacle's E_br. The way
+    along the tangent was checked clear of the others; the force adds up to max_avoid_speed_m_s across it (20 deg
+    and more at cruise speed), unchecked. Flown out to the way's length along the pushed direction."""
+    sp = abs(pushed)
+    if sp < 1e-9:
+        return False
+    seg = pushed * (abs(_way(zp, aim, p, side)) / sp)
+    return _path_blocked(obstacles, p, d, seg, speed, cur.index, e)
+
+
 def _tangent_velocity(t_rel: complex, det: Detection, desired: complex, vmax: float) -> complex:
     """A velocity whose motion relative to the obstacle heads along ``t_rel``: for a static one the desired speed
     toward the waypoint, for a mover v_o + lambda u with |.| <= vmax (the edge of its collision cone)."""
@@ -780,7 +795,10 @@ class SteeringAvoider:
         t_rel = _waypoint_rel(zp, aim, p, side)
         v = _tangent_velocity(t_rel, aim, desired, p.creep_speed_m_s if creep else vmax)
         if cur.in_box:
-            v += _force(cur, p, side)
+            pushed = v + _force(cur, p, side)
+            if p.paper or not p.force_check or not _pushed_into_another(zp, pushed, aim, cur, obstacles, p, side,
+                                                                         speed, d, derived[0]):  # fmt: skip
+                v = pushed
         if not p.paper:
             v = _adapted(v, desired, cur, p, obstacles, d, derived[0])
             self._last_side, self._last_active_usec = side, now_usec

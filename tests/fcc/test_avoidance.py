@@ -7,6 +7,7 @@ the guidance and the velocity command, as the commander uses it.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -21,6 +22,7 @@ from fcc.avoidance import (
     AvoidanceParams,
     Avoider,
     ObstacleSet,
+    ScanParams,
     ScanTracker,
     TrafficTable,
     avoidance_velocity,
@@ -191,6 +193,28 @@ def test_force_is_limited_and_zero_outside_the_box() -> None:
     assert det is not None and math.hypot(*avoidance_velocity(det, P)) == pytest.approx(P.max_avoid_speed_m_s)
     outside = engage(ORIGIN, NORTH_5, static((10.0, 8.0, 1.0)), 0, P)
     assert not outside.in_box and avoidance_velocity(outside, P) == (0.0, 0.0)
+
+
+def test_the_force_is_left_out_where_it_would_turn_the_command_into_another_obstacle() -> None:
+    """Rule 17 (static-known-s100-00390): the tangent round a pole 17 m ahead is clear of a second, smaller pole
+    nearer and to the side; the OAA's lateral force on top turned the command 22 deg, straight at the second."""
+    obs = static((-16.1, -6.95, 2.1), (-6.06, -10.03, 1.22))
+    a = math.radians(-151.0)
+    args = (ORIGIN, (0.0, 0.0), (5.0 * math.cos(a), 5.0 * math.sin(a)), obs, 0, 5.0, (-57.0, -45.0))
+    checked = Avoider(P).update(*args)
+    forced = Avoider(replace(P, force_check=False)).update(*args)
+    assert checked.obstacle_index == forced.obstacle_index == 0 and checked.side == forced.side
+    tangent = complex(*checked.target_ne_m)
+    v_checked, v_forced = complex(*checked.velocity_ne_m_s), complex(*forced.velocity_ne_m_s)
+
+    def off_tangent_deg(v: complex) -> float:
+        return abs(math.degrees(math.remainder(math.atan2(v.imag, v.real) - math.atan2(tangent.imag, tangent.real),
+                                               math.tau)))  # fmt: skip
+
+    assert off_tangent_deg(v_checked) < 3.0 and off_tangent_deg(v_forced) > 15.0
+    ahead = 4.0  # metres along each command
+    assert path_clear(ORIGIN, (ahead * v_checked.real, ahead * v_checked.imag), 5.0, obs, P, exclude=0)
+    assert not path_clear(ORIGIN, (ahead * v_forced.real, ahead * v_forced.imag), 5.0, obs, P, exclude=0)
 
 
 # --- OAA: waypoint, side choice, passing ------------------------------------------------------------------------
@@ -426,6 +450,27 @@ def test_scan_cluster_recovers_a_circle(bearing_deg: float) -> None:
     assert cl.range_m == pytest.approx(12.0 - 2.5, abs=0.2), "the near surface"
 
 
+def test_hits_on_known_obstacles_form_no_cluster_and_still_hide() -> None:
+    """Two known poles nearly in line at 20-30 m run together in the scan (a 5 deg sector spans 2 m there) into one
+    cluster between them, a body that is not there; with the fence's circles given, their hits form none. An
+    unknown pole beside them is still found, and marked hidden where a known pole's hits are in front of it."""
+    near, far = (19.0, 1.5, 1.1), (27.0, 0.8, 3.0)
+    scan = cast_scan(0, ORIGIN, 0.0, [near, far])
+    merged = cluster_scan(scan, ORIGIN, 0.0)
+    assert len(merged) == 1 and merged[0].radius_m > 3.0, "run together without the fence"
+    known = ObstacleSet.build(np.array([near[:2], far[:2]]), [near[2], far[2]], source=KNOWN)
+    assert cluster_scan(scan, ORIGIN, 0.0, known=known) == []
+    tracker = ScanTracker()
+    tracker.update(scan, ORIGIN, 0.0, 0, known=known)
+    assert len(tracker) == 0, "the tracker is given the fence too"
+    unknown = (33.0, -4.5, 2.5)  # beside the far pole and behind it: the sector next to it sees the pole
+    clusters = cluster_scan(cast_scan(0, ORIGIN, 0.0, [near, far, unknown]), ORIGIN, 0.0, known=known)
+    assert len(clusters) == 1 and clusters[0].occluded
+    assert math.hypot(clusters[0].center_ne_m[0] - 33.0, clusters[0].center_ne_m[1] + 4.5) < 3.0
+    lone = cluster_scan(cast_scan(0, ORIGIN, 0.0, [unknown]), ORIGIN, 0.0, known=known)
+    assert len(lone) == 1 and not lone[0].occluded
+
+
 def test_scan_clusters_separate_obstacles_and_far_small_ones() -> None:
     circles = [(10.0, 0.0, 1.0), (0.0, -15.0, 3.0), (-20.0, 5.0, 2.0), (25.0, 25.0, 1.5)]
     clusters = cluster_scan(cast_scan(0, ORIGIN, 0.0, circles), ORIGIN, 0.0)
@@ -498,6 +543,43 @@ def test_scan_tracker_keeps_a_pole_still_while_a_mover_crosses_in_front() -> Non
     assert int(obs.ids[at_pole][0]) == pole_id, "the same track throughout"
     mover = ~at_pole
     assert np.count_nonzero(mover) == 1 and obs.velocities_ne_m_s[mover][0] == pytest.approx((0.0, 4.0), abs=0.5)
+
+
+def test_scan_tracker_reports_a_far_pole_still_through_a_heading_error_that_swings() -> None:
+    """The estimate's heading swings by degrees in a turn (docs/avoidance.md, "Far tracks"): 3 deg over a second
+    moves a pole 30 m away at 1.6 m/s, a speed the tracker would report. Far off, it is reported static; a mover
+    as fast as that, near, is a mover."""
+    def run(pole: tuple[float, float, float], swing_deg: float, mover_m_s: float = 0.0) -> list[np.ndarray]:
+        tracker, reported = ScanTracker(), []
+        for i in range(31):
+            t = 0.1 * i
+            us = int(t * 1e6)
+            believed_yaw = math.radians(swing_deg * min(max(t - 0.5, 0.0), 1.0))  # before it is anchored (1 s)
+            scan = cast_scan(us, ORIGIN, 0.0, [(pole[0], pole[1] + mover_m_s * t, pole[2])])
+            tracker.update(scan, ORIGIN, believed_yaw, us)
+            reported.append(tracker.obstacles(us).velocities_ne_m_s)
+        return reported
+
+    assert not any(np.any(v) for v in run((30.0, 0.0, 1.5), 3.0)), "the far pole stays still"
+    near_mover = run((8.0, 0.0, 1.0), 0.0, 1.2)[-1]
+    assert len(near_mover) == 1 and near_mover[0] == pytest.approx((0.0, 1.2), abs=0.4), "a near mover moves"
+
+
+def test_scan_tracker_takes_a_jump_of_the_center_as_no_motion() -> None:
+    """Two poles in line run together in the scan, then part: the center of the near one's track jumps by metres
+    and back. A jump is not motion: no velocity. A mover at 3 m/s (0.3 m a scan) still gets its velocity."""
+    tracker, near, far = ScanTracker(ScanParams(anchor_hits=1000)), (12.0, 0.0, 1.0), (16.5, 1.0, 2.5)
+    for i in range(30):
+        us = int(0.1 * i * 1e6)
+        circles = [near, far] if 10 <= i < 13 else [near]  # the far one shows for three scans, run together
+        tracker.update(cast_scan(us, ORIGIN, 0.0, circles), ORIGIN, 0.0, us)
+        obs = tracker.obstacles(us)
+        assert len(obs) == 1 and not np.any(obs.velocities_ne_m_s), f"the near pole still at scan {i}"
+    tracker = ScanTracker()
+    for i in range(30):
+        us = int(0.1 * i * 1e6)
+        tracker.update(cast_scan(us, ORIGIN, 0.0, [(10.0, -4.0 + 0.3 * i, 1.0)]), ORIGIN, 0.0, us)
+    assert tracker.obstacles(us).velocities_ne_m_s[0] == pytest.approx((0.0, 3.0), abs=0.5)
 
 
 def test_scan_tracker_keeps_an_anchored_pole_through_a_mover_run_together_with_it() -> None:

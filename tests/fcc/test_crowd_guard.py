@@ -74,9 +74,11 @@ def _corner() -> ObstacleSet:
 
 
 def test_the_guard_turns_a_command_that_would_enter_a_movers_e_br_soon() -> None:
+    # the OAA's force on the tangent turns the command into the second (rule 17 off: rule 17 would leave it out)
+    forced = replace(STEERING, force_check=False)
     args = ((0.0, 0.0), (4.0, 0.0), (4.0, 0.0), _corner(), 0)
-    with_guard = SteeringAvoider(STEERING).update(*args, max_speed_m_s=4.0)
-    without = SteeringAvoider(replace(STEERING, crowd_horizon_s=0.0)).update(*args, max_speed_m_s=4.0)
+    with_guard = SteeringAvoider(forced).update(*args, max_speed_m_s=4.0)
+    without = SteeringAvoider(replace(forced, crowd_horizon_s=0.0)).update(*args, max_speed_m_s=4.0)
     assert without.obstacle_index == 0 and without.side == with_guard.side == RIGHT  # the box: around the first
     d, vo = _corner().z, _corner().vz
     v0, v1 = complex(*without.velocity_ne_m_s), complex(*with_guard.velocity_ne_m_s)

@@ -6,7 +6,14 @@ from __future__ import annotations
 import pytest
 
 from plant.scenario import parse_scenario
-from ruav_sim.generator import CLEAR_M, FAMILIES, check_solvable, generate
+from ruav_sim.generator import CLEAR_M, FAMILIES, MOVER_POLE_GAP_M, check_solvable, generate
+
+
+def _seg_dist(p: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+    ab, ap = complex(b[0] - a[0], b[1] - a[1]), complex(p[0] - a[0], p[1] - a[1])
+    t = min(max((ap * ab.conjugate()).real / max(abs(ab) ** 2, 1e-12), 0.0), 1.0)
+    return abs(ap - t * ab)
+
 
 SIZES = {"static-known": (1, 1), "static-sensed": (1, 1), "crossing": (2, 16), "movers": (1, 1), "mixed": (2, 4)}
 
@@ -26,6 +33,9 @@ def test_every_case_loads_and_is_solvable(family: str) -> None:
             assert sc.static_obstacles and not any(o.known for o in sc.static_obstacles)
         if family == "movers":
             assert sc.moving_obstacles and not any(m.transponder for m in sc.moving_obstacles)
+        for m in sc.moving_obstacles:  # a mover does not fly through a pole
+            for o in sc.static_obstacles:
+                assert _seg_dist(o.center_ne_m, *m.path_ne_m[:2]) - o.radius_m - m.radius_m >= MOVER_POLE_GAP_M > 0.0
     if family == "crossing":
         assert len(seen) > 5, "vehicle counts spread over 2-16"
 
