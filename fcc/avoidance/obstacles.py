@@ -338,8 +338,9 @@ def cluster_scan(
 ) -> list[Cluster]:
     """The scan's hits as circles in NE, vectorized over the sectors (and over the clusters).
 
-    Hits within ``params.known_margin_m`` of a ``known`` obstacle's surface are that obstacle seen (the fence gives
-    it exactly): they form no cluster, though a cluster beside one of them still counts as hidden by it. Clustered
+    Hits within ``params.known_margin_m`` (+ ``known_margin_per_m`` x range) of a ``known`` obstacle's surface are
+    that obstacle seen (the fence gives it exactly): they form no cluster, though a cluster beside one of them
+    still counts as hidden by it. Clustered
     with the rest, two known poles seen nearly in line ran together into one large cluster whose center moved
     with the view: a mover between them that was not there (docs/avoidance.md, "Known obstacles in the scan").
 
