@@ -39,6 +39,7 @@ class CrowdParams:
     max_turn_deg: float = 90.0  # the farthest a candidate turns off the command
     left_penalty_m_s: float = 0.2  # a turn left counts this much farther than the same turn right
     accel_m_s2: float = 3.0  # how fast the vehicle's velocity turns toward a command (OA_TURN_ACC); inf: at once
+    escape_speed_m_s: float = 3.0  # a stopped vehicle in a mover's way leaves it at up to this (rule 18)
 
 
 @njit(cache=True)
@@ -133,13 +134,66 @@ def _clear(vn: float, ve: float, v0n: float, v0e: float, d: np.ndarray, vo: np.n
 
 
 @njit(cache=True)
+def _min_gap(cn: float, ce: float, v0n: float, v0e: float, d: np.ndarray, vo: np.ndarray, e: np.ndarray,
+             horizon_s: float, accel_m_s2: float) -> float:  # fmt: skip
+    """The least clearance to any E_br (negative: inside) along the path flown under the command (``_pieces``)
+    within the horizon; d, vo, e as in ``_first_conflict``."""
+    least = math.inf
+    for t0, pn, pe, un, ue, dur in _pieces(cn, ce, v0n, v0e, horizon_s, accel_m_s2):
+        span = min(dur, horizon_s - t0)
+        if span <= 0.0:
+            continue
+        for k in range(d.size):
+            von, voe = vo[k].real, vo[k].imag
+            rn, re = d[k].real + von * t0 - pn, d[k].imag + voe * t0 - pe  # the obstacle from the piece's start
+            wn, we = von - un, voe - ue  # and how it moves relative to the vehicle
+            ww = wn * wn + we * we
+            tau = 0.0 if ww < 1e-12 else min(max(-(rn * wn + re * we) / ww, 0.0), span)
+            gap = norm(rn + wn * tau, re + we * tau) - e[k]
+            least = gap if gap < least else least
+    return least
+
+
+@njit(cache=True)
+def _escape(v0n: float, v0e: float, d: np.ndarray, vo: np.ndarray, e: np.ndarray, horizon_s: float,
+            accel_m_s2: float, turn_step_deg: float, speed_m_s: float) -> tuple[float, float]:  # fmt: skip
+    """Rule 18: a stopped (zero) command in a mover's way. The candidates: staying, and every direction at
+    ``speed_m_s`` and half of it, in order of how far each is from the velocity now; the first whose path keeps
+    out of every E_br, none: the one that keeps farthest out (or least far in: already inside one, no path is
+    out of it at once)."""
+    steps = int(360.0 // turn_step_deg)
+    count = 2 * steps + 1
+    cand_n, cand_e, cost = np.zeros(count), np.zeros(count), np.zeros(count)
+    has_v0 = not math.isnan(v0n)
+    cost[0] = norm(v0n, v0e) if has_v0 else 0.0  # candidate 0: stay stopped
+    i = 1
+    for fraction in (1.0, 0.5):
+        for j in range(steps):
+            ang = math.radians(turn_step_deg) * j
+            cand_n[i], cand_e[i] = speed_m_s * fraction * math.cos(ang), speed_m_s * fraction * math.sin(ang)
+            cost[i] = norm(cand_n[i] - v0n, cand_e[i] - v0e) if has_v0 else speed_m_s * fraction
+            i += 1
+    order = np.argsort(cost, kind="mergesort")
+    best, pick = -math.inf, 0
+    for k in order:
+        gap = _min_gap(cand_n[k], cand_e[k], v0n, v0e, d, vo, e, horizon_s, accel_m_s2)
+        if gap >= 0.0:
+            return cand_n[k], cand_e[k]
+        if gap > best + 1e-9:
+            best, pick = gap, k
+    return cand_n[pick], cand_e[pick]
+
+
+@njit(cache=True)
 def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.ndarray, e: np.ndarray,
            speed: np.ndarray, zs: np.ndarray, es: np.ndarray, dt_s: float, pn: float, pe: float, horizon_s: float,
-           accel_m_s2: float, turn_step_deg: float, max_turn_deg: float,
-           left_penalty_m_s: float) -> tuple[float, float]:  # fmt: skip
+           accel_m_s2: float, turn_step_deg: float, max_turn_deg: float, left_penalty_m_s: float,
+           escape_speed_m_s: float) -> tuple[float, float]:  # fmt: skip
     """``guard_command`` over floats: the obstacles that can meet the vehicle within the horizon, the check of
-    the command against the movers, and when it is in conflict, the candidates (``_clear``) against both."""
-    reach = max(norm(vn, ve), norm(v0n, v0e))
+    the command against the movers, and when it is in conflict, the candidates (``_clear``; ``_escape`` for a
+    stopped command) against both."""
+    stopped = norm(vn, ve) < 1e-6
+    reach = max(norm(vn, ve), norm(v0n, v0e), escape_speed_m_s if stopped else 0.0)
     n = z.size + zs.size
     d, vs, ee = np.empty(n, np.complex128), np.zeros(n, np.complex128), np.empty(n)
     m = 0
@@ -160,8 +214,10 @@ def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.n
     if _first_conflict(vn, ve, v0n, v0e, d[:movers], vs[:movers], ee[:movers], horizon_s, accel_m_s2,
                        horizon_s) >= horizon_s:  # fmt: skip
         return vn, ve
-    if norm(vn, ve) < 1e-6:
-        return vn, ve  # hovering: nothing to turn; the box method brakes or creeps
+    if stopped:  # braked (both ways blocked) or hovering, with a mover coming: out of its way
+        if escape_speed_m_s <= 0.0:
+            return vn, ve
+        return _escape(v0n, v0e, d, vs, ee, horizon_s, accel_m_s2, turn_step_deg, escape_speed_m_s)
     return _clear(vn, ve, v0n, v0e, d, vs, ee, horizon_s, accel_m_s2, turn_step_deg, max_turn_deg, left_penalty_m_s)
 
 
@@ -177,7 +233,7 @@ def guard_command(v: complex, v0: complex, movers: tuple[np.ndarray, np.ndarray,
     z, vo, e, speed = movers
     n, e_ = _guard(v.real, v.imag, v0.real, v0.imag, z, vo, e, speed, statics[0], statics[1], dt_s, position.real,
                    position.imag, p.horizon_s, p.accel_m_s2, p.turn_step_deg, p.max_turn_deg,
-                   p.left_penalty_m_s)  # fmt: skip
+                   p.left_penalty_m_s, p.escape_speed_m_s)  # fmt: skip
     return complex(n, e_)
 
 

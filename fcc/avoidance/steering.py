@@ -73,6 +73,7 @@ class AvoidanceParams:
     crowd_speed_fraction: float = 0.5  # right of way kept through other movers: at most this share of the speed
     crowd_horizon_s: float = _CROWD.horizon_s  # the movers' guard: no command into a mover's E_br this soon (0: off)
     force_check: bool = True  # the OAA's force left out where it would turn the command into another E_br (rule 17)
+    escape_speed_m_s: float = _CROWD.escape_speed_m_s  # a stopped vehicle leaves a mover's way this fast (18; 0: off)
     # the last guard (fcc/avoidance/stopping.py): no approach faster than a stop short of stop_clearance_m allows
     stop_accel_m_s2: float = _STOP.brake_accel_m_s2
     stop_reaction_s: float = _STOP.reaction_s
@@ -88,7 +89,8 @@ class AvoidanceParams:
 
     @property
     def crowd(self) -> CrowdParams:
-        return CrowdParams(horizon_s=self.crowd_horizon_s, accel_m_s2=self.turn_accel_m_s2)
+        return CrowdParams(horizon_s=self.crowd_horizon_s, accel_m_s2=self.turn_accel_m_s2,
+                           escape_speed_m_s=self.escape_speed_m_s)  # fmt: skip
 
 
 DEFAULT_PARAMS = AvoidanceParams()
@@ -647,9 +649,13 @@ class SteeringAvoider:
         out = self._steer(position_ne_m, velocity_ne_m_s, desired_velocity_ne_m_s, obstacles, now_usec,
                           max_speed_m_s, goal_ne_m)  # fmt: skip
         p = self.params
-        if p.paper or not p.enabled or len(obstacles) == 0 or out.braking:
+        if p.paper or not p.enabled or len(obstacles) == 0:
             return out
+        # braking too: a vehicle stopped between two ways blocked must still get out of a mover's way (rule 18)
+        stopped = out if out.braking else None
         out = self._clear_of_movers(out, position_ne_m, velocity_ne_m_s, obstacles, now_usec, max_speed_m_s)
+        if out is stopped:
+            return out  # no mover in the way: stay stopped
         z, radii, _, still = self._split_for(obstacles)[1]  # a mover's box already sees it coming
         if not z.size:
             return out

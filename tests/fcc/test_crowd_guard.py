@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from fcc.avoidance import RIGHT, TRAFFIC, AvoidanceParams, ObstacleSet, SteeringAvoider
-from fcc.avoidance.crowd import CrowdParams, clear_of_movers, first_conflict_s, in_conflict
+from fcc.avoidance.crowd import CrowdParams, clear_of_movers, first_conflict_s, guard_command, in_conflict
 from fcc.fcc_params import avoider_params, make_registry
 
 P = CrowdParams()
@@ -163,7 +163,7 @@ def test_a_turn_the_vehicle_cannot_make_at_once_is_checked_along_its_path() -> N
 
 
 def test_the_kernels_give_their_python_functions_floats() -> None:
-    from fcc.avoidance.crowd import _clear, _first_conflict, _guard
+    from fcc.avoidance.crowd import _clear, _escape, _first_conflict, _guard, _min_gap
 
     rng = np.random.default_rng(11)
     for _ in range(300):
@@ -179,6 +179,33 @@ def test_the_kernels_give_their_python_functions_floats() -> None:
                 P.left_penalty_m_s)  # fmt: skip
         assert _clear(*args) == _clear.py_func(*args)
         zs, es = rng.uniform(-15, 15, 3) + 1j * rng.uniform(-15, 15, 3), rng.uniform(1.0, 4.0, 3)
+        if rng.random() < 0.3:
+            v = np.zeros(2)  # stopped: the escape (rule 18)
         args = (v[0], v[1], v0[0], v0[1], d, vo, e, np.abs(vo), zs, es, 0.1, 0.5, -0.5, P.horizon_s, P.accel_m_s2,
-                P.turn_step_deg, P.max_turn_deg, P.left_penalty_m_s)  # fmt: skip
+                P.turn_step_deg, P.max_turn_deg, P.left_penalty_m_s, P.escape_speed_m_s)  # fmt: skip
         assert _guard(*args) == _guard.py_func(*args)
+        args = (v0[0], v0[1], d, vo, e, P.horizon_s, P.accel_m_s2, P.turn_step_deg, P.escape_speed_m_s)
+        assert _escape(*args) == _escape.py_func(*args)
+        args = (v[0], v[1], v0[0], v0[1], d, vo, e, P.horizon_s, P.accel_m_s2)
+        assert _min_gap(*args) == _min_gap.py_func(*args)
+
+
+def test_a_stopped_vehicle_leaves_a_movers_way() -> None:
+    """Rule 18 (mixed-s100-00004): braked between a pole and a mover, both ways round the pole blocked, the vehicle
+    stopped and the 1.7 m mover ran into it. A zero command in a mover's way is replaced by the nearest escape
+    clear of the movers and the poles within reach; with OA_ESCAPE_M_S 0 it stays."""
+    movers = (np.array([-3.6 - 0.8j]), np.array([1.0 + 1.5j]), np.array([4.1]), np.array([abs(1.0 + 1.5j)]))
+    statics = (np.array([5.0 + 3.5j]), np.array([3.9]))  # the pole beside it, north-east
+    escape = guard_command(0j, 0.5 + 0.5j, movers, statics, 0.0, 0j, P)
+    assert escape != 0j and abs(escape) <= P.escape_speed_m_s + 1e-9
+    from fcc.avoidance.crowd import _min_gap
+
+    d, vo, e = movers[0], movers[1], movers[2]
+
+    def gap(v: complex, d: np.ndarray, vo: np.ndarray, e: np.ndarray) -> float:
+        return float(_min_gap(v.real, v.imag, 0.5, 0.5, d, vo, e, P.horizon_s, P.accel_m_s2))
+
+    assert in_conflict(0j, d, vo, e, 0.5 + 0.5j, P), "stopped, it is hit"
+    assert gap(0j, d, vo, e) < -1.5 and gap(escape, d, vo, e) > -0.5, "the escape keeps (nearly) out of the mover"
+    assert gap(escape, statics[0], np.zeros(1, complex), statics[1]) >= 0.0, "and out of the pole"
+    assert guard_command(0j, 0.5 + 0.5j, movers, statics, 0.0, 0j, replace(P, escape_speed_m_s=0.0)) == 0j
