@@ -30,7 +30,8 @@ def start_plant(tmp_path: Path, *extra: str) -> subprocess.Popen[str]:
     )  # fmt: skip
 
 
-def wait_for_link(path: Path, plant: subprocess.Popen[str], timeout_s: float = 20.0) -> None:
+def wait_for_link(path: Path, plant: subprocess.Popen[str], timeout_s: float = 60.0) -> None:
+    # generous: a plant starting beside other work (numba's cache loads, JSBSim) took over 20 s once
     deadline = time.monotonic() + timeout_s
     while not path.exists():
         assert plant.poll() is None, plant.communicate()[1]
