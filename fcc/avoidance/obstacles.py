@@ -299,10 +299,11 @@ class ScanParams:
     anchor_gate_m: float = 1.0
     anchor_alpha: float = 0.2
     anchor_drop_after_s: float = 3.0
-    # A hit this close to a known obstacle's surface is that obstacle: range noise and the fence's placement, and
-    # per metre of range the estimate's heading error (in turns 2-6 deg: docs/avoidance.md).
-    known_margin_m: float = 0.5
-    known_margin_per_m: float = 0.06
+    # A hit this close to a known obstacle's surface is that obstacle: the fence is placed by the GPS position,
+    # whose error is 0.4 m per axis (1.2 m holds 99 % of it radially), and per metre of range the estimate's
+    # heading error (within 1 deg in turns since the matched accelerometer comparison; docs/avoidance.md).
+    known_margin_m: float = 1.2
+    known_margin_per_m: float = 0.03
 
 
 @dataclass(frozen=True, slots=True)

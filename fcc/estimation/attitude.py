@@ -146,7 +146,7 @@ class AttitudeFilter:
         self.q, self.gyro_bias_rad_s, self.last_rates_rad_s = attitude_step(
             self.q, self.gyro_bias_rad_s, gyro_frd, accel_frd, mag_frd if mag_frd is not None else (0.0, 0.0, 0.0),
             mag_frd is not None, dt_s, accel_ned_m_s2, manoeuvre_m_s2, accel_weight, self.take_boost(dt_s),
-            self.kernel_gains, float(self.declination_rad),
+            self.kernel_gains, float(self.declination_rad), (0.0, 0.0, 0.0), False,
         )  # fmt: skip
         return self.q
 

@@ -25,6 +25,7 @@ from fcc.estimation.innovation import (
     innovation_test_ratio,
 )
 from fcc.estimation.kernels import imu_step
+from fcc.estimation.matched_accel import MatchedAcceleration
 from fcc.nav_state import NavState
 from hil_bridge.contract import FIELD_ABS_PRESSURE, FIELD_ACCEL, FIELD_GYRO, FIELD_MAG, GpsFix, SensorSample
 from hil_bridge.geo import GeoPoint, LocalFrame
@@ -37,6 +38,7 @@ MAX_GYRO_RAD_S = math.radians(2000.0)
 MAX_MAG_GAUSS = 4.0
 PRESSURE_RANGE_HPA = (300.0, 1100.0)
 GPS_ACCEL_TAU_S = 0.3  # low-pass of the GPS-derived acceleration (velocity noise differentiated is loud)
+_ZERO = (0.0, 0.0, 0.0)
 MAX_DT_S = 0.1  # corrections are applied over at most this much (a longer gap would overshoot the gains)
 # A gap up to this long (a starved process: samples late or lost) is integrated as one step; a longer one is a
 # restart of the attitude. Not re-initialising at shorter gaps matters in flight: a rotorcraft's accelerometer
@@ -104,6 +106,8 @@ class Estimator:
         # own acceleration is the accelerometer rotated by that very attitude, and would only echo it back).
         self._gps_accel_ned_m_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._last_gps_velocity: tuple[int, tuple[float, float, float]] | None = None
+        # ... and the accelerometer's over the same intervals through the same filter (fcc.estimation.matched_accel)
+        self._imu_accel = MatchedAcceleration()
 
     # --- health -------------------------------------------------------------------------------------------
     @property
@@ -152,6 +156,7 @@ class Estimator:
         has_mag = sample.fields_updated & FIELD_MAG == FIELD_MAG
         if not self.attitude.initialized or dt > MAX_GAP_S:
             self.attitude.initialize(sample.accel_frd_m_s2, sample.mag_frd_gauss)
+            self._imu_accel.clear()  # the integral has a hole here
             self._clean_since_usec = sample.time_usec
             dt = 0.0
         gps_ok = self.gps_ok(sample.time_usec)  # once a sample: only a fix (on_gps) changes it
@@ -218,12 +223,16 @@ class Estimator:
         dt = (fix.time_usec - last[0]) * 1e-6
         if not 0.0 < dt <= 0.5:
             self._gps_accel_ned_m_s2 = (0.0, 0.0, 0.0)
+            self._imu_accel.clear()
             return
         alpha = dt / (GPS_ACCEL_TAU_S + dt)
         self._gps_accel_ned_m_s2 = tuple(  # type: ignore[assignment]
             a + alpha * ((v - v0) / dt - a)
             for a, v, v0 in zip(self._gps_accel_ned_m_s2, fix.velocity_ned_m_s, last[1], strict=True)
         )
+        delay_usec = int(self.config.nav.gps_delay_s * 1e6)  # both fixes describe the vehicle this long before
+        self._imu_accel.on_fix_interval(last[0] - delay_usec, fix.time_usec - delay_usec, alpha,
+                                        self._gps_accel_ned_m_s2)  # fmt: skip
 
     def _imu_bad(self) -> None:
         self.consecutive_imu_rejects += 1
@@ -265,11 +274,19 @@ class Estimator:
         weight = GPS_LOST_ACCEL_WEIGHT if nav.horizontal_initialized and not gps_ok else 1.0
         p, v, b = nav.position_ned_m, nav.velocity_ned_m_s, nav.accel_bias_ned_m_s2
         accel = sample.accel_frd_m_s2
+        # GPS and accelerometer compared over the same delayed intervals: their difference is the attitude's
+        # error alone, in a turn as in the hover, so manoeuvring does not weigh the accelerometer down then
+        imu_acc, gps_acc = self._imu_accel, self._gps_accel_ned_m_s2
+        matched = imu_acc.matched
+        lag = tuple(g - m for g, m in zip(gps_acc, imu_acc.filtered_ned_m_s2, strict=True)) if matched else _ZERO
+        manoeuvre = 0.0 if matched else math.hypot(an, ae)
         att.q, att.gyro_bias_rad_s, att.last_rates_rad_s, nav.accel_ned_m_s2, p1, v1, tilt_rad = imu_step(
             att.q, att.gyro_bias_rad_s, sample.gyro_frd_rad_s, accel, sample.mag_frd_gauss, has_mag, dt,
-            self._gps_accel_ned_m_s2, gps_ok, math.hypot(an, ae), weight, boost, att.kernel_gains,
-            float(att.declination_rad), (p[0], p[1], p[2]), (v[0], v[1], v[2]), (b[0], b[1], b[2]),
+            gps_acc, gps_ok, manoeuvre, weight, boost, att.kernel_gains, float(att.declination_rad),
+            (p[0], p[1], p[2]), (v[0], v[1], v[2]), (b[0], b[1], b[2]), lag, matched,
         )  # fmt: skip
+        a = nav.accel_ned_m_s2
+        imu_acc.add(sample.time_usec, (a[0] - b[0], a[1] - b[1], a[2] - b[2]), dt)  # the bias is the nav's own
         p[0], p[1], p[2] = p1
         v[0], v[1], v[2] = v1
         nav.record(sample.time_usec, p1, v1)
@@ -285,6 +302,7 @@ class Estimator:
             self.divergence.failed(sample.time_usec)
         if self._tilt_fail.update(failed, sample.time_usec, g.reset_after_s):
             self.attitude.align_tilt(sample.accel_frd_m_s2, predicted_ned)
+            self._imu_accel.clear()  # what it integrated went through the attitude just thrown away
             self._tilt_fail.clear()
             self.divergence.reset_done(sample.time_usec, "tilt")
 

@@ -61,12 +61,17 @@ def rotate_inverse(q: Quat, vx: float, vy: float, vz: float) -> Vec3:
 def attitude_step(
     q: Quat, bias: Vec3, gyro: Vec3, accel: Vec3, mag: Vec3, has_mag: bool, dt_s: float, accel_ned: Vec3,
     manoeuvre_m_s2: float, accel_weight: float, boost: float, gains: tuple[float, float, float, float, float, float],
-    declination_rad: float,
+    declination_rad: float, lag_ned: Vec3, matched: bool,
 ) -> tuple[Quat, Vec3, Vec3]:  # fmt: skip
     """One Mahony step (``AttitudeFilter.update``): the new quaternion, gyro bias and corrected rates.
 
     ``gains`` = (accel_kp, mag_kp, bias_ki, max_bias, accel_trust_band, manoeuvre_band); ``boost`` the start-up
-    gain factor (1.0 once the boost is over)."""
+    gain factor (1.0 once the boost is over).
+
+    ``matched``: the specific force predicted is the measured one plus ``lag_ned`` (the GPS acceleration less the
+    accelerometer's, in NED, both over the same delayed interval and through the same low-pass: what the attitude
+    gets wrong, with no lag between the two), and only ``manoeuvre_m_s2`` weighs the accelerometer down. Otherwise
+    it is ``accel_ned`` less gravity, and the vehicle's own acceleration weighs it down too (the GPS's is late)."""
     accel_kp, mag_kp, bias_ki, lim, trust_band, manoeuvre_band = gains
     ex = 0.0
     ey = 0.0
@@ -76,11 +81,16 @@ def attitude_step(
     a_norm = math.sqrt(ax * ax + ay * ay + az * az)
     if a_norm > 1e-3:
         an, ae, ad = accel_ned
-        px, py, pz = rotate_inverse(q, an, ae, ad - GRAVITY_M_S2)
+        if matched:
+            lx, ly, lz = rotate_inverse(q, lag_ned[0], lag_ned[1], lag_ned[2])
+            px, py, pz = ax + lx, ay + ly, az + lz
+            a_own = manoeuvre_m_s2
+        else:
+            px, py, pz = rotate_inverse(q, an, ae, ad - GRAVITY_M_S2)
+            # Trust the accelerometer less the harder the vehicle manoeuvres: the acceleration it is told about
+            # comes from GPS, late and smoothed, so in a hard turn the difference is mostly that lag.
+            a_own = _hi(math.sqrt(an * an + ae * ae + ad * ad), manoeuvre_m_s2)
         p_norm = math.sqrt(px * px + py * py + pz * pz)
-        # Trust the accelerometer less the harder the vehicle manoeuvres: the acceleration it is told about
-        # comes from GPS, late and smoothed, so in a hard turn the difference is mostly that lag.
-        a_own = _hi(math.sqrt(an * an + ae * ae + ad * ad), manoeuvre_m_s2)
         trust = _hi(0.0, 1.0 - abs(a_norm - p_norm) / trust_band)
         trust *= _hi(0.0, 1.0 - a_own / manoeuvre_band)
         if p_norm > 1e-3 and trust > 0.0:
@@ -157,16 +167,23 @@ def imu_step(
     q: Quat, bias: Vec3, gyro: Vec3, accel: Vec3, mag: Vec3, has_mag: bool, dt_s: float, gps_accel: Vec3,
     gps_ok: bool, manoeuvre_m_s2: float, accel_weight: float, boost: float,
     gains: tuple[float, float, float, float, float, float], declination_rad: float, p: Vec3, v: Vec3, b: Vec3,
+    lag_ned: Vec3, matched: bool,
 ) -> tuple[Quat, Vec3, Vec3, Vec3, Vec3, Vec3, float]:  # fmt: skip
     """One estimator sample in one call: the attitude step (told the GPS acceleration only while GPS is had), the
     specific force rotated by the new attitude and integrated, and the tilt check's angle between the measured
-    specific force and the one the GPS acceleration predicts through the new attitude (radians).
+    specific force and the one the GPS acceleration predicts through the new attitude (radians). ``lag_ned`` and
+    ``matched`` are ``attitude_step``'s (matched only while GPS is had).
 
     Returns (q, gyro bias, rates, acceleration used, position, velocity, tilt angle)."""
     accel_ned = gps_accel if gps_ok else (0.0, 0.0, 0.0)
+    matched = matched and gps_ok
     q1, bias1, rates = attitude_step(q, bias, gyro, accel, mag, has_mag, dt_s, accel_ned, manoeuvre_m_s2,
-                                     accel_weight, boost, gains, declination_rad)  # fmt: skip
+                                     accel_weight, boost, gains, declination_rad, lag_ned, matched)  # fmt: skip
     sf = rotate(q1, accel[0], accel[1], accel[2])
     a, p1, v1 = nav_predict(sf, p, v, b, dt_s)
-    predicted = rotate_inverse(q1, gps_accel[0], gps_accel[1], gps_accel[2] - GRAVITY_M_S2)
+    if matched:  # the attitude's own error, without the GPS's lag
+        lx, ly, lz = rotate_inverse(q1, lag_ned[0], lag_ned[1], lag_ned[2])
+        predicted = (accel[0] + lx, accel[1] + ly, accel[2] + lz)
+    else:
+        predicted = rotate_inverse(q1, gps_accel[0], gps_accel[1], gps_accel[2] - GRAVITY_M_S2)
     return q1, bias1, rates, a, p1, v1, angle_between(accel, predicted)

@@ -88,17 +88,39 @@ def test_position_off_by_30_m_is_reset_to_gps(hover: InProcessFlight) -> None:
     assert np.hypot(*f.truth(1).position_ned_m[:2]) < 10.0, "the false belief did not fly it away"
 
 
+def _false_roll(f: InProcessFlight, deg: float) -> None:
+    est = f.fcs[1].estimator
+    h = math.radians(deg) / 2.0
+    est.attitude.q = quat_multiply(est.attitude.q, (math.cos(h), math.sin(h), 0.0, 0.0))
+
+
+def _roll_error_deg(f: InProcessFlight) -> float:
+    rec = f.records[1].arrays()
+    return float(np.degrees(rec["est_euler"][-1, 0] - rec["truth_euler"][-1, 0]))
+
+
 def test_attitude_tilted_40_deg_is_realigned(hover: InProcessFlight) -> None:
-    f, est = hover, hover.fcs[1].estimator
-    h = math.radians(40.0) / 2.0
-    est.attitude.q = quat_multiply(est.attitude.q, (math.cos(h), math.sin(h), 0.0, 0.0))  # 40 deg of false roll
-    _reset_within(f, "tilt", 2.0)
-    f.run_for(8.0)
+    """Since the accelerometer is compared with GPS over the same delayed intervals the filter itself takes 40 deg
+    out within two seconds, hovering or not (it used to need the tilt check's reset: 35 deg left after 1.6 s)."""
+    f = hover
+    _false_roll(f, 40.0)
+    f.run_for(2.0)
+    assert abs(_roll_error_deg(f)) < 10.0
+    f.run_for(6.0)
     rec = f.records[1].arrays()
     roll_err = np.degrees(rec["est_euler"][-250:, 0] - rec["truth_euler"][-250:, 0])
     print(f"\n  roll error after the realignment: {np.abs(roll_err).max():.1f} deg")
     assert np.abs(roll_err).max() < 3.0
     assert f.run_until(lambda: np.hypot(*f.truth(1).position_ned_m[:2]) < 2.0, 20.0), "back over the hold point"
+
+
+def test_attitude_tilted_90_deg_is_reset_by_the_tilt_check(hover: InProcessFlight) -> None:
+    """Beyond what the filter corrects in a second, the tilt check resets roll and pitch to the GPS's (the
+    velocity the false tilt integrates may be reset first)."""
+    est = hover.fcs[1].estimator
+    _false_roll(hover, 90.0)
+    assert hover.run_until(lambda: est.divergence.last_reset_why == "tilt", 2.0), "no tilt reset"
+    assert abs(_roll_error_deg(hover)) < 20.0
 
 
 def test_repeated_divergence_holds_then_lands_with_statustext(hover: InProcessFlight) -> None:

@@ -73,7 +73,8 @@ def attitude_args(rng: random.Random) -> tuple:
     return (
         q, vec(rng, 0.1), vec(rng, 5.0), vec(rng, 20.0), vec(rng, 1.0), rng.random() < 0.7,
         rng.choice((0.004, 0.0, 0.1, rng.uniform(0.0, 1.0))), vec(rng, 5.0), abs(rand_float(rng, 5.0)),
-        rng.choice((1.0, 0.1)), rng.choice((1.0, 5.0)), ATT_GAINS, rng.uniform(-0.2, 0.2),
+        rng.choice((1.0, 0.1)), rng.choice((1.0, 5.0)), ATT_GAINS, rng.uniform(-0.2, 0.2), vec(rng, 3.0),
+        rng.random() < 0.5,
     )  # fmt: skip
 
 
@@ -91,9 +92,9 @@ def test_estimator_kernels_equal_their_python(seed: int) -> None:
         assert same(ek.attitude_step(*args), ek.attitude_step.py_func(*args)), args
         nav = (vec(rng, 30.0), vec(rng, 100.0), vec(rng, 10.0), vec(rng, 1.0), rng.choice((0.004, 0.0, 0.1)))
         assert same(ek.nav_predict(*nav), ek.nav_predict.py_func(*nav)), nav
-        q, bias, gyro, accel, mag, has_mag, dt, acc_ned, manoeuvre, weight, boost, gains, decl = args
+        q, bias, gyro, accel, mag, has_mag, dt, acc_ned, manoeuvre, weight, boost, gains, decl, lag, matched = args
         imu = (q, bias, gyro, accel, mag, has_mag, dt, acc_ned, rng.random() < 0.5, manoeuvre, weight, boost,
-               gains, decl, vec(rng, 100.0), vec(rng, 10.0), vec(rng, 1.0))  # fmt: skip
+               gains, decl, vec(rng, 100.0), vec(rng, 10.0), vec(rng, 1.0), lag, matched)  # fmt: skip
         assert same(ek.imu_step(*imu), ek.imu_step.py_func(*imu)), imu
 
 
