@@ -92,6 +92,8 @@ SPECS: tuple[ParamSpec, ...] = (
               "movers' guard: no command that enters a mover's E_br within this (0: off)"),  # fmt: skip
     ParamSpec("OA_FORCE_CHK", int(_A.force_check), 0, 1, "",
               "leave out the lateral force where it would turn the command into another obstacle", integer=True),
+    ParamSpec("OA_STAT_FORCE", _A.static_force, 0.0, 1.0, "",
+              "share of the lateral force flown against a static obstacle (the tangent clears it)"),
     ParamSpec("OA_ESCAPE_M_S", _A.escape_speed_m_s, 0.0, 10.0, "m/s",
               "a vehicle stopped in a mover's way leaves it at up to this (0: it stays)"),  # fmt: skip
     ParamSpec("OA_STOP_ACC", _A.stop_accel_m_s2, 0.5, 10.0, "m/s/s", "stopping guard: the braking counted on"),
@@ -151,6 +153,7 @@ def avoidance_params(r: ParamRegistry) -> AvoidanceParams:
         crowd_horizon_s=r.get("OA_CROWD_T_S"),
         force_check=bool(r.get("OA_FORCE_CHK")),
         escape_speed_m_s=r.get("OA_ESCAPE_M_S"),
+        static_force=r.get("OA_STAT_FORCE"),
         stop_accel_m_s2=r.get("OA_STOP_ACC"),
         stop_reaction_s=r.get("OA_STOP_LAG_S"),
         stop_clearance_m=r.get("OA_STOP_CLR_M"),

@@ -74,6 +74,7 @@ class AvoidanceParams:
     crowd_horizon_s: float = _CROWD.horizon_s  # the movers' guard: no command into a mover's E_br this soon (0: off)
     force_check: bool = True  # the OAA's force left out where it would turn the command into another E_br (rule 17)
     escape_speed_m_s: float = _CROWD.escape_speed_m_s  # a stopped vehicle leaves a mover's way this fast (18; 0: off)
+    static_force: float = 0.0  # the share of the OAA's lateral force flown against a static obstacle (rule 19)
     # the last guard (fcc/avoidance/stopping.py): no approach faster than a stop short of stop_clearance_m allows
     stop_accel_m_s2: float = _STOP.brake_accel_m_s2
     stop_reaction_s: float = _STOP.reaction_s
@@ -315,14 +316,15 @@ def avoidance_velocity(detection: Detection, params: AvoidanceParams = DEFAULT_P
     return (dv.real, dv.imag)
 
 
-def _force(det: Detection, p: AvoidanceParams, s: int) -> complex:
+def _force(det: Detection, p: AvoidanceParams, s: int, lateral: float = 1.0) -> complex:
+    """The OAA's forces as a velocity correction, the lateral one scaled by ``lateral`` (rule 19)."""
     l_d = det.l_d_m
     cx = min(max(det.c_x_m, 0.0), l_d)
     m_x = 1.0 + (l_d - cx) / l_d
     l_f = s * max(det.e_br_m + s * det.c_y_m, 0.0) * m_x
     b_f = -p.braking_weight_m_s * (l_d - cx) / l_d
     un, ue = det.direction_ne
-    return _limit(complex(b_f, p.lateral_gain_1_s * l_f) * complex(un, ue), p.max_avoid_speed_m_s)
+    return _limit(complex(b_f, lateral * p.lateral_gain_1_s * l_f) * complex(un, ue), p.max_avoid_speed_m_s)
 
 
 def _tangent(d: complex, radius: float, side: int) -> complex:
@@ -800,8 +802,8 @@ class SteeringAvoider:
         self._side = side
         t_rel = _waypoint_rel(zp, aim, p, side)
         v = _tangent_velocity(t_rel, aim, desired, p.creep_speed_m_s if creep else vmax)
-        if cur.in_box:
-            pushed = v + _force(cur, p, side)
+        if cur.in_box:  # rule 19: against a static obstacle the tangent clears it, the lateral force only widens
+            pushed = v + _force(cur, p, side, 1.0 if p.paper or cur.moving else p.static_force)
             if p.paper or not p.force_check or not _pushed_into_another(zp, pushed, aim, cur, obstacles, p, side,
                                                                          speed, d, derived[0]):  # fmt: skip
                 v = pushed

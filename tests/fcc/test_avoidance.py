@@ -201,8 +201,9 @@ def test_the_force_is_left_out_where_it_would_turn_the_command_into_another_obst
     obs = static((-16.1, -6.95, 2.1), (-6.06, -10.03, 1.22))
     a = math.radians(-151.0)
     args = (ORIGIN, (0.0, 0.0), (5.0 * math.cos(a), 5.0 * math.sin(a)), obs, 0, 5.0, (-57.0, -45.0))
-    checked = Avoider(P).update(*args)
-    forced = Avoider(replace(P, force_check=False)).update(*args)
+    full = replace(P, static_force=1.0)  # the paper's whole lateral force (rule 19 leaves it out for a pole)
+    checked = Avoider(full).update(*args)
+    forced = Avoider(replace(full, force_check=False)).update(*args)
     assert checked.obstacle_index == forced.obstacle_index == 0 and checked.side == forced.side
     tangent = complex(*checked.target_ne_m)
     v_checked, v_forced = complex(*checked.velocity_ne_m_s), complex(*forced.velocity_ne_m_s)
@@ -215,6 +216,28 @@ def test_the_force_is_left_out_where_it_would_turn_the_command_into_another_obst
     ahead = 4.0  # metres along each command
     assert path_clear(ORIGIN, (ahead * v_checked.real, ahead * v_checked.imag), 5.0, obs, P, exclude=0)
     assert not path_clear(ORIGIN, (ahead * v_forced.real, ahead * v_forced.imag), 5.0, obs, P, exclude=0)
+
+
+def test_a_static_obstacle_is_passed_along_the_tangent_without_the_lateral_force() -> None:
+    """Rule 19 (static-known-s100-00000): a pole 17.7 m ahead, 2.6 m off the line; the tangent clears it already,
+    and the paper's lateral force on top turned the command twice as far off the bearing. A mover keeps it."""
+    pole = static((17.7, 2.6, 2.5))
+    args = (ORIGIN, NORTH_5, NORTH_5, pole, 0, 5.0, (80.0, 0.0))
+    tangent_only = Avoider(P).update(*args)
+    forced = Avoider(replace(P, static_force=1.0)).update(*args)
+    assert tangent_only.side == forced.side == LEFT
+
+    def off_bearing_deg(out: object) -> float:
+        v = complex(*out.velocity_ne_m_s)  # type: ignore[attr-defined]
+        return abs(math.degrees(math.remainder(math.atan2(v.imag, v.real) - math.atan2(2.6, 17.7), math.tau)))
+
+    radius = tangent_only.detection.e_br_m + P.waypoint_margin_m
+    tangent_deg = math.degrees(math.asin(radius / math.hypot(17.7, 2.6)))
+    assert abs(off_bearing_deg(tangent_only) - tangent_deg) < 1.0
+    assert off_bearing_deg(forced) > tangent_deg + 5.0
+    moving = (ORIGIN, NORTH_5, NORTH_5, mover((17.7, 2.6), (-2.0, 0.0)), 0, 5.0, (80.0, 0.0))
+    with_force = Avoider(replace(P, static_force=1.0)).update(*moving)
+    assert Avoider(P).update(*moving).velocity_ne_m_s == with_force.velocity_ne_m_s and with_force.active
 
 
 # --- OAA: waypoint, side choice, passing ------------------------------------------------------------------------
