@@ -42,8 +42,10 @@ class MatchedAcceleration:
     def add(self, time_usec: int, accel_ned_m_s2: Vec3, dt_s: float) -> None:
         """One IMU sample: the acceleration it measured (NED, gravity removed) over the ``dt_s`` before it."""
         n, e, d = self._integral
-        self._integral = (n + accel_ned_m_s2[0] * dt_s, e + accel_ned_m_s2[1] * dt_s, d + accel_ned_m_s2[2] * dt_s)
         h = self._history
+        if not h:  # the history begins where this sample's interval does
+            h.append((time_usec - round(dt_s * 1e6), self._integral))
+        self._integral = (n + accel_ned_m_s2[0] * dt_s, e + accel_ned_m_s2[1] * dt_s, d + accel_ned_m_s2[2] * dt_s)
         h.append((time_usec, self._integral))
         while len(h) > 2 and h[1][0] < time_usec - self._horizon_usec:
             h.popleft()

@@ -11,6 +11,7 @@ from plant.scenario import default_scenario
 from tests.flight_harness import InProcessFlight, cross_track_m, wrap_deg
 
 SQUARE = [(40.0, 0.0), (40.0, 40.0), (0.0, 40.0), (0.0, 0.0)]
+WORST_YAW_DEG = 3.0  # 2.35 with the matched comparison, 4.26 without (docs/fcc.md)
 
 
 def square_mission(f: InProcessFlight) -> tuple:
@@ -97,9 +98,14 @@ def test_estimator_errors_against_the_truth(square_flight: InProcessFlight) -> N
     att_rms = np.sqrt(np.mean(att_err**2, axis=0))
     pos_err = rec["est_ned"][air] - rec["truth_ned"][air]
     pos_rms = np.sqrt(np.mean(np.sum(pos_err**2, axis=1)))
-    print(f"\n  estimator RMS: roll/pitch/yaw {np.round(att_rms, 2)} deg, position {pos_rms:.2f} m")
+    worst = np.abs(att_err).max(axis=0)
+    print(f"\n  estimator RMS: roll/pitch/yaw {np.round(att_rms, 2)} deg, worst {np.round(worst, 2)} deg, "
+          f"position {pos_rms:.2f} m")  # fmt: skip
     assert np.all(att_rms < 2.0)
     assert pos_rms < 1.0
+    # the accelerometer compared with GPS over the same delayed intervals keeps the tilt, and so the heading the
+    # magnetometer reads through it, right in the turns (docs/fcc.md, "Attitude in turns")
+    assert worst[2] < WORST_YAW_DEG
 
 
 def test_same_seed_same_trajectory_other_seed_another() -> None:
