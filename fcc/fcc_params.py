@@ -94,6 +94,8 @@ SPECS: tuple[ParamSpec, ...] = (
               "leave out the lateral force where it would turn the command into another obstacle", integer=True),
     ParamSpec("OA_STAT_FORCE", _A.static_force, 0.0, 1.0, "",
               "share of the lateral force flown against a static obstacle (the tangent clears it)"),
+    ParamSpec("OA_RESIDE_FRAC", _A.reside_fraction, 0.0, 1.0, "",
+              "a held static obstacle this share of E_br across the way to the goal: pass it there (0: off)"),
     ParamSpec("OA_ESCAPE_M_S", _A.escape_speed_m_s, 0.0, 10.0, "m/s",
               "a vehicle stopped in a mover's way leaves it at up to this (0: it stays)"),  # fmt: skip
     ParamSpec("OA_STOP_ACC", _A.stop_accel_m_s2, 0.5, 10.0, "m/s/s", "stopping guard: the braking counted on"),
@@ -154,6 +156,7 @@ def avoidance_params(r: ParamRegistry) -> AvoidanceParams:
         force_check=bool(r.get("OA_FORCE_CHK")),
         escape_speed_m_s=r.get("OA_ESCAPE_M_S"),
         static_force=r.get("OA_STAT_FORCE"),
+        reside_fraction=r.get("OA_RESIDE_FRAC"),
         stop_accel_m_s2=r.get("OA_STOP_ACC"),
         stop_reaction_s=r.get("OA_STOP_LAG_S"),
         stop_clearance_m=r.get("OA_STOP_CLR_M"),

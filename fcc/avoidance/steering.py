@@ -75,6 +75,8 @@ class AvoidanceParams:
     force_check: bool = True  # the OAA's force left out where it would turn the command into another E_br (rule 17)
     escape_speed_m_s: float = _CROWD.escape_speed_m_s  # a stopped vehicle leaves a mover's way this fast (18; 0: off)
     static_force: float = 0.0  # the share of the OAA's lateral force flown against a static obstacle (rule 19)
+    reside_fraction: float = 0.5  # a held static obstacle this x E_br across the way to the goal: the other side
+    # (rule 20; 0: the side is held until the obstacle is passed)
     # the last guard (fcc/avoidance/stopping.py): no approach faster than a stop short of stop_clearance_m allows
     stop_accel_m_s2: float = _STOP.brake_accel_m_s2
     stop_reaction_s: float = _STOP.reaction_s
@@ -439,6 +441,29 @@ def _choose_side(
     return 0
 
 
+def _other_side_clearly(held: Detection, side: int, p: AvoidanceParams, zp: complex, goal: complex | None) -> bool:
+    """Beyond the paper (rule 20): whether a held static obstacle now lies well on the other side of the straight
+    way to the goal (ahead on it, |C_y| >= reside_fraction x E_br, its natural side not the one held), so that the
+    way round on the held side is the long one. The side was chosen where the obstacle was engaged; when the
+    vehicle's course and the way to its goal diverge after that (it was engaged on the turn's path, rule 10, or a
+    mover pushed the vehicle past its waypoint), holding the side flew it right round the obstacle. The way to the
+    goal, not the guidance's desired velocity, whose cross-track correction swings it as the vehicle rounds the
+    obstacle; and not within the waypoint circle, where C_y swings with every metre flown. The band about the line
+    keeps rule 3's hold on an obstacle nearly ahead. Not for another RUAV that has stopped: it moves on, and the
+    side it expects is the one the rules gave (1, 13)."""
+    f = p.reside_fraction
+    if f <= 0.0 or p.paper or goal is None or held.moving or held.source == TRAFFIC:
+        return False
+    to_goal = goal - zp
+    dist = abs(to_goal)
+    rel = complex(*held.center_ne_m) - zp
+    if dist < 1e-6 or abs(rel) <= held.e_br_m + p.waypoint_margin_m:
+        return False
+    loc = rel * to_goal.conjugate() / dist  # x along the way to the goal, y to its right
+    natural = LEFT if loc.imag > 0.0 else RIGHT
+    return 0.0 < loc.real < dist and natural != side and abs(loc.imag) >= f * held.e_br_m
+
+
 def _box_own(ws: tuple[complex, complex], derived: Derived, k: int) -> complex:
     """The own velocity obstacle k's box is laid along: ``ws`` = (the static obstacles', the movers')."""
     return ws[1] if derived[2][k] else ws[0]
@@ -755,6 +780,9 @@ class SteeringAvoider:
             self._held, self.engaged_usec = (det.source, det.id), now_usec
         elif held is not None:
             cur, side, kept = held, self._side, True
+            goal = None if goal_ne_m is None else complex(goal_ne_m[0], goal_ne_m[1])
+            if _other_side_clearly(cur, side, p, zp, goal):  # rule 20: the short way round is the other side now
+                side, kept = -side, False
         else:
             return AvoidanceOutput(velocity_ne_m_s=desired_velocity_ne_m_s)  # inactive: the guidance's command
         self._hint = cur.index

@@ -298,6 +298,32 @@ def test_avoider_holds_its_side_while_avoiding() -> None:
     assert av.holding == (KNOWN, 0)
 
 
+def test_a_held_static_obstacle_well_across_the_desired_path_is_passed_on_that_side() -> None:
+    """Rule 20: engaged dead ahead (RIGHT), then the way to the goal swings so the pole lies 3.5 m to its right
+    (more than half its E_br): the short way round is LEFT now, and it is taken; with the rule off, with the pole
+    only 1.5 m across (inside the band about the line), or with no goal given, the side is held."""
+    obs = static((20.0, 0.0, 2.5))
+    e_br = 2.5 + P.half_width_m
+
+    def side_after(params: AvoidanceParams, c_y_m: float, goal: bool = True) -> int:
+        av = Avoider(params)
+        assert av.update(ORIGIN, NORTH_5, NORTH_5, obs, 0, goal_ne_m=(60.0, 0.0)).side == RIGHT
+        a = -math.asin(c_y_m / 18.0)  # the course from (2, 0) with the pole c_y_m to its right
+        desired = (5.0 * math.cos(a), 5.0 * math.sin(a))
+        det = detect((2.0, 0.0), desired, obs, P)
+        assert det is not None and det.side == LEFT and det.c_y_m == pytest.approx(c_y_m, abs=0.05)
+        to = (2.0 + 12.0 * desired[0], 12.0 * desired[1]) if goal else None  # 60 m on along that course
+        out = av.update((2.0, 0.0), NORTH_5, desired, obs, 4000, goal_ne_m=to)
+        assert out.active and av.holding == (KNOWN, 0)
+        return out.side
+
+    assert 3.5 >= P.reside_fraction * e_br > 1.5
+    assert side_after(P, 3.5) == LEFT
+    assert side_after(replace(P, reside_fraction=0.0), 3.5) == RIGHT
+    assert side_after(P, 1.5) == RIGHT
+    assert side_after(P, 3.5, goal=False) == RIGHT
+
+
 def test_avoider_passes_the_desired_velocity_through_when_clear() -> None:
     av = Avoider(P)
     assert av.update(ORIGIN, NORTH_5, (4.0, 1.0), ObstacleSet.empty(), 0).velocity_ne_m_s == (4.0, 1.0)
