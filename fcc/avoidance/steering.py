@@ -37,6 +37,7 @@ _STOP = StoppingParams()
 _CROWD = CrowdParams()
 RIGHT = 1
 LEFT = -1
+RESIDE_FLIPS_PER_LEG = 2  # rule 20 hands a held obstacle to its other side at most this often on one leg
 
 
 @dataclass(frozen=True, slots=True)
@@ -629,6 +630,8 @@ class SteeringAvoider:
         self.engaged_usec: int | None = None  # when the held obstacle was engaged
         self._last_side, self._last_active_usec = 0, -(1 << 62)  # the side flown last, and when (side commitment)
         self._braking_since: int | None = None  # both ways blocked since (the deadlock breaker)
+        self._resided: dict[tuple[int, int], int] = {}  # rule 20's changes of side on this leg, per obstacle
+        self._resided_goal: complex | None = None  # the leg's goal they belong to
         self._derived: tuple[ObstacleSet, AvoidanceParams, Derived] | None = None  # of the last picture
         self._split: tuple[ObstacleSet, AvoidanceParams, tuple[tuple[np.ndarray, ...], ...]] | None = None  # 12, 14-16
 
@@ -775,14 +778,17 @@ class SteeringAvoider:
                 if beyond_goal or passed(position_ne_m, desired_velocity_ne_m_s, held, p):
                     self.reset()
                     held = None
+        resided = 0  # the side rule 20 turns the hold to, this cycle
         if det is not None and (held is None or det.index != held.index):
             cur, (side, kept) = det, self._first_side(det, now_usec)  # a new threat in the box: avoid it
             self._held, self.engaged_usec = (det.source, det.id), now_usec
         elif held is not None:
             cur, side, kept = held, self._side, True
             goal = None if goal_ne_m is None else complex(goal_ne_m[0], goal_ne_m[1])
-            if _other_side_clearly(cur, side, p, zp, goal):  # rule 20: the short way round is the other side now
-                side, kept = -side, False
+            if goal != self._resided_goal:
+                self._resided, self._resided_goal = {}, goal
+            if self._resided.get(self._held, 0) < RESIDE_FLIPS_PER_LEG and _other_side_clearly(cur, side, p, zp, goal):
+                side, kept, resided = -side, False, -side  # rule 20: the short way round is the other side now
         else:
             return AvoidanceOutput(velocity_ne_m_s=desired_velocity_ne_m_s)  # inactive: the guidance's command
         self._hint = cur.index
@@ -808,6 +814,11 @@ class SteeringAvoider:
                         break
         if chained is not None:
             aim = chained
+        if resided and side == resided:
+            # a budget per obstacle and leg: when the new side's way is blocked, the side check hands the side back,
+            # and this rule would hand it over again (a pole and its neighbour, the hold passing between them and a
+            # scan track dropping out of the picture for a cycle, which releases the hold)
+            self._resided[self._held] = self._resided.get(self._held, 0) + 1
         creep = False
         if side == 0 and not p.paper:  # the deadlock breaker: braked long enough, creep on around it
             if self._braking_since is None:

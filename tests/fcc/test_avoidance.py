@@ -298,7 +298,7 @@ def test_avoider_holds_its_side_while_avoiding() -> None:
     assert av.holding == (KNOWN, 0)
 
 
-def test_a_held_static_obstacle_well_across_the_desired_path_is_passed_on_that_side() -> None:
+def test_a_held_static_obstacle_well_across_the_way_to_the_goal_is_passed_on_that_side() -> None:
     """Rule 20: engaged dead ahead (RIGHT), then the way to the goal swings so the pole lies 3.5 m to its right
     (more than half its E_br): the short way round is LEFT now, and it is taken; with the rule off, with the pole
     only 1.5 m across (inside the band about the line), or with no goal given, the side is held."""
