@@ -37,6 +37,7 @@ from fcc.avoidance import (
     passed,
     path_clear,
 )
+from fcc.avoidance.steering import RESIDE_FLIPS_PER_LEG
 from fcc.guidance import GuidanceParams, leg_guidance
 from fcc.mission.items import FENCE, MissionItem
 from hil_bridge.contract import ObstacleScan, TrafficReport
@@ -322,6 +323,29 @@ def test_a_held_static_obstacle_well_across_the_way_to_the_goal_is_passed_on_tha
     assert side_after(replace(P, reside_fraction=0.0), 3.5) == RIGHT
     assert side_after(P, 1.5) == RIGHT
     assert side_after(P, 3.5, goal=False) == RIGHT
+
+
+def test_rule_20_hands_an_obstacle_over_at_most_twice_a_leg() -> None:
+    """The budget against a livelock (RESIDE_FLIPS_PER_LEG): the vehicle moving from one side of the way to a fixed
+    goal to the other and back, so the held pole lies 3.5 m across it one way and then the other, hands the side
+    over twice on the leg, not a third time; a new leg (another goal) has its own budget."""
+    obs = static((20.0, 0.0, 2.5))
+    av = Avoider(P)
+    assert av.update(ORIGIN, NORTH_5, NORTH_5, obs, 0, goal_ne_m=(60.0, 0.0)).side == RIGHT
+
+    def side(east_m: float, t_usec: int, goal: tuple[float, float] = (60.0, 0.0)) -> int:
+        pos = (2.0, east_m)
+        way = (goal[0] - pos[0], goal[1] - pos[1])
+        desired = (5.0 * way[0] / math.hypot(*way), 5.0 * way[1] / math.hypot(*way))
+        out = av.update(pos, NORTH_5, desired, obs, t_usec, goal_ne_m=goal)
+        assert out.active and av.holding == (KNOWN, 0)
+        return out.side
+
+    assert RESIDE_FLIPS_PER_LEG == 2
+    # from 5.1 m west of the line the pole lies 3.5 m right of the way to the goal (pass it LEFT), from 5.1 m east
+    # 3.5 m left of it (RIGHT)
+    assert [side(-5.1, 4000), side(5.1, 8000), side(-5.1, 12000)] == [LEFT, RIGHT, RIGHT]
+    assert side(-5.1, 16000, goal=(59.0, 0.0)) == LEFT
 
 
 def test_avoider_passes_the_desired_velocity_through_when_clear() -> None:
