@@ -58,7 +58,7 @@ class MatchedAcceleration:
         for k in range(len(h) - 1, -1, -1):  # the instants asked for are recent: search from the end
             t0, s0 = h[k]
             if t0 <= time_usec:
-                if t0 == time_usec or k == len(h) - 1:
+                if t0 == time_usec:  # always so for the last sample: later instants were refused above
                     return s0
                 t1, s1 = h[k + 1]
                 f = (time_usec - t0) / (t1 - t0)
