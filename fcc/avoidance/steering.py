@@ -78,7 +78,10 @@ class AvoidanceParams:
     static_force: float = 0.0  # the share of the OAA's lateral force flown against a static obstacle (rule 19)
     reside_fraction: float = 0.5  # a held static obstacle this x E_br across the way to the goal: the other side
     # (rule 20; 0: the side is held until the obstacle is passed)
+    reside_wait_fraction: float = 0.5  # while rule 20's turn would cross E_br: at most this share of the speed
     # the last guard (fcc/avoidance/stopping.py): no approach faster than a stop short of stop_clearance_m allows
+    stop_for_movers: bool = True  # the guard on the movers too, relative to each (rule 21; False: static only)
+    stop_traffic_share: float = 0.5  # of the cut on the approach to another RUAV, the share taken (it takes the rest)
     stop_accel_m_s2: float = _STOP.brake_accel_m_s2
     stop_reaction_s: float = _STOP.reaction_s
     stop_clearance_m: float = _STOP.clearance_m
@@ -465,6 +468,22 @@ def _other_side_clearly(held: Detection, side: int, p: AvoidanceParams, zp: comp
     return 0.0 < loc.real < dist and natural != side and abs(loc.imag) >= f * held.e_br_m
 
 
+def _turn_clear(
+    zp: complex, velocity_ne_m_s: NE, desired_velocity_ne_m_s: NE, det: Detection, side: int, obstacles: ObstacleSet,
+    p: AvoidanceParams, d: np.ndarray, derived: Derived, max_speed_m_s: float | None,
+) -> bool:
+    """Rule 20's second condition: the turn from the vehicle's velocity onto the tangent of ``det`` on ``side`` is
+    predicted (``_momentum_threat``) to stay out of every static E_br, the obstacle's own included. A change of
+    side decided late, the obstacle near and the vehicle heading past its other flank, swings the vehicle through
+    the E_br it is meant to keep out of (static-known-s100-00185: 0.66 m clearance). Until the turn fits, the
+    vehicle flies at most ``reside_wait_fraction`` of the speed (``_steer``): holding the side at full speed
+    instead flew static-sensed-s100-00376 right round a pole to the waypoint behind it."""
+    vmax = p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s
+    desired = complex(desired_velocity_ne_m_s[0], desired_velocity_ne_m_s[1])
+    turned = _tangent_velocity(_waypoint_rel(zp, det, p, side), det, desired, vmax)
+    return _momentum_threat(obstacles, p, complex(*velocity_ne_m_s), turned, d, derived) < 0
+
+
 def _box_own(ws: tuple[complex, complex], derived: Derived, k: int) -> complex:
     """The own velocity obstacle k's box is laid along: ``ws`` = (the static obstacles', the movers')."""
     return ws[1] if derived[2][k] else ws[0]
@@ -675,7 +694,7 @@ class SteeringAvoider:
     ) -> AvoidanceOutput:
         """The velocity command for this cycle from the guidance's desired velocity (docs/avoidance.md). The
         paper's box method does not use the goal; beyond the paper it bounds the static boxes (rule 9), and every
-        command, active or not, passes the stopping guard (rule 12)."""
+        command, active or not, passes the stopping guard (rules 12, 21)."""
         out = self._steer(position_ne_m, velocity_ne_m_s, desired_velocity_ne_m_s, obstacles, now_usec,
                           max_speed_m_s, goal_ne_m)  # fmt: skip
         p = self.params
@@ -686,11 +705,14 @@ class SteeringAvoider:
         out = self._clear_of_movers(out, position_ne_m, velocity_ne_m_s, obstacles, now_usec, max_speed_m_s)
         if out is stopped:
             return out  # no mover in the way: stay stopped
-        z, radii, _, still = self._split_for(obstacles)[1]  # a mover's box already sees it coming
+        z, radii, vel = self._split_for(obstacles)[2]
         if not z.size:
             return out
+        if p.stop_for_movers:  # the movers moved on to now, as _centers does
+            z = z + vel * ((now_usec - obstacles.time_usec) * 1e-6)
         v, v0 = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1]), complex(*velocity_ne_m_s)
-        guarded = limit_approach(v, z - complex(*position_ne_m), radii, still, p.vehicle_radius_m, p.stopping, v0)
+        shares = self._split_for(obstacles)[3]
+        guarded = limit_approach(v, z - complex(*position_ne_m), radii, vel, p.vehicle_radius_m, p.stopping, v0, shares)
         if guarded == v:
             return out
         guarded = _limit(guarded, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)
@@ -703,7 +725,7 @@ class SteeringAvoider:
         p = self.params
         if p.crowd_horizon_s <= 0.0:
             return out
-        movers, statics = self._split_for(obstacles)
+        movers, statics = self._split_for(obstacles)[:2]
         if not movers[0].size:
             return out
         v = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1])
@@ -715,18 +737,27 @@ class SteeringAvoider:
         cleared = _limit(cleared, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)
         return replace(out, velocity_ne_m_s=(cleared.real, cleared.imag), active=True)
 
-    def _split_for(self, obstacles: ObstacleSet) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    def _split_for(self, obstacles: ObstacleSet) -> tuple[tuple[np.ndarray, ...], ...]:
         """The obstacles avoided (``sources``), once per picture: the movers (centers at the set's time,
-        velocities, E_br, speeds) for rules 14-16, and the static ones (centers, radii, E_br, zero velocities) for
-        rule 12 and rule 16."""
+        velocities, E_br, speeds) for rules 14-16, the static ones (centers, radii, E_br, zero velocities) for
+        rule 16, and those the stopping guard sees (centers, radii, velocities: the static ones, and with
+        ``stop_for_movers`` the movers after them; rules 12 and 21). A mover's box sees it coming, but not a mover
+        the box has not picked while another is avoided."""
         got = self._split
         if got is None or got[0] is not obstacles or got[1] is not self.params:
             e, _, moving = self._arrays_for(obstacles)
             avoided = (obstacles.source & self.params.sources) != 0
             movers, still = moving & avoided, ~moving & avoided
             vo, zs = obstacles.vz[movers], obstacles.z[still]
-            split = ((obstacles.z[movers], vo, e[movers], np.abs(vo)),
-                     (zs, obstacles.radii_m[still], e[still], np.zeros(zs.shape, complex)))
+            statics = (zs, obstacles.radii_m[still], e[still], np.zeros(zs.shape, complex))
+            guard = (zs, statics[1], statics[3])
+            shares = np.ones(zs.size)
+            if self.params.stop_for_movers and vo.size:
+                guard = (np.concatenate((zs, obstacles.z[movers])),
+                         np.concatenate((statics[1], obstacles.radii_m[movers])), np.concatenate((statics[3], vo)))
+                traffic = (obstacles.source[movers] & TRAFFIC) != 0
+                shares = np.concatenate((shares, np.where(traffic, self.params.stop_traffic_share, 1.0)))
+            split = ((obstacles.z[movers], vo, e[movers], np.abs(vo)), statics, guard, shares)
             got = (obstacles, self.params, split)
             self._split = got
         return got[2]
@@ -779,6 +810,7 @@ class SteeringAvoider:
                     self.reset()
                     held = None
         resided = 0  # the side rule 20 turns the hold to, this cycle
+        waiting = False  # rule 20 would change the side but the turn does not fit yet
         if det is not None and (held is None or det.index != held.index):
             cur, (side, kept) = det, self._first_side(det, now_usec)  # a new threat in the box: avoid it
             self._held, self.engaged_usec = (det.source, det.id), now_usec
@@ -788,7 +820,11 @@ class SteeringAvoider:
             if goal != self._resided_goal:
                 self._resided, self._resided_goal = {}, goal
             if self._resided.get(self._held, 0) < RESIDE_FLIPS_PER_LEG and _other_side_clearly(cur, side, p, zp, goal):
-                side, kept, resided = -side, False, -side  # rule 20: the short way round is the other side now
+                if _turn_clear(zp, velocity_ne_m_s, desired_velocity_ne_m_s, cur, -side, obstacles, p, d, derived,
+                               max_speed_m_s):  # fmt: skip
+                    side, kept, resided = -side, False, -side  # rule 20: the short way round is the other side now
+                else:  # too late to turn at this speed: slower, so that the turn fits a few cycles on
+                    waiting = True
         else:
             return AvoidanceOutput(velocity_ne_m_s=desired_velocity_ne_m_s)  # inactive: the guidance's command
         self._hint = cur.index
@@ -850,6 +886,8 @@ class SteeringAvoider:
             v = _adapted(v, desired, cur, p, obstacles, d, derived[0])
             self._last_side, self._last_active_usec = side, now_usec
         v = _limit(v, vmax * p.crowd_speed_fraction if crowded else vmax)
+        if waiting:
+            v = _limit(v, vmax * p.reside_wait_fraction)
         wp = _to_ground(zp, aim, t_rel)
         return AvoidanceOutput(
             velocity_ne_m_s=(v.real, v.imag),

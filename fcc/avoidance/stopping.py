@@ -39,16 +39,20 @@ def reach_m(speed_m_s: float, p: StoppingParams) -> float:
 
 
 def limit_approach(v: complex, d: np.ndarray, radii_m: np.ndarray, velocities: np.ndarray, vehicle_radius_m: float,
-                   p: StoppingParams, velocity_now: complex = 0j) -> complex:  # fmt: skip
+                   p: StoppingParams, velocity_now: complex = 0j,
+                   shares: np.ndarray | None = None) -> complex:  # fmt: skip
     """The command ``v`` (NE as a complex) with its approach to each obstacle cut to the stopping speed.
 
     d: the obstacles' centers relative to the vehicle (complex); velocities: theirs (complex); velocity_now: the
-    vehicle's own. The nearest obstacle is taken first, so a cut for it is seen by the next one's test.
+    vehicle's own; shares: per obstacle, the share of the cut taken (default all of it; another RUAV applying the
+    same guard takes the rest). The nearest obstacle is taken first, so a cut for it is seen by the next one's test.
     """
     if d.size == 0:
         return v
+    if shares is None:
+        shares = np.ones(d.size)
     n, e = _limit_approach(v.real, v.imag, d, radii_m, velocities, vehicle_radius_m, p.brake_accel_m_s2,
-                           p.reaction_s, p.clearance_m, velocity_now.real, velocity_now.imag)  # fmt: skip
+                           p.reaction_s, p.clearance_m, velocity_now.real, velocity_now.imag, shares)  # fmt: skip
     return complex(n, e)
 
 
@@ -66,7 +70,7 @@ def _reach(speed_m_s: float, brake: float, reaction: float) -> float:
 @njit(cache=True)
 def _limit_approach(v_n: float, v_e: float, d: np.ndarray, radii_m: np.ndarray, velocities: np.ndarray,
                     vehicle_radius_m: float, brake: float, reaction: float, clearance_m: float, now_n: float,
-                    now_e: float) -> tuple[float, float]:  # fmt: skip
+                    now_e: float, shares: np.ndarray) -> tuple[float, float]:  # fmt: skip
     """``limit_approach`` over floats (a kernel: it runs every cycle over every static obstacle)."""
     n = d.size
     gap = np.empty(n)
@@ -89,5 +93,6 @@ def _limit_approach(v_n: float, v_e: float, d: np.ndarray, radii_m: np.ndarray, 
         allowed = _stopping_speed(gap[i], brake, reaction)
         allowed -= max((now_n - von) * un + (now_e - voe) * ue - allowed, 0.0)  # already too fast: brake
         if toward > allowed:
-            v_n, v_e = v_n - (toward - allowed) * un, v_e - (toward - allowed) * ue
+            cut = (toward - allowed) * shares[i]
+            v_n, v_e = v_n - cut * un, v_e - cut * ue
     return v_n, v_e

@@ -38,6 +38,7 @@ from fcc.avoidance import (
     path_clear,
 )
 from fcc.avoidance.steering import RESIDE_FLIPS_PER_LEG
+from fcc.avoidance.stopping import stopping_speed_m_s
 from fcc.guidance import GuidanceParams, leg_guidance
 from fcc.mission.items import FENCE, MissionItem
 from hil_bridge.contract import ObstacleScan, TrafficReport
@@ -346,6 +347,56 @@ def test_rule_20_hands_an_obstacle_over_at_most_twice_a_leg() -> None:
     # 3.5 m left of it (RIGHT)
     assert [side(-5.1, 4000), side(5.1, 8000), side(-5.1, 12000)] == [LEFT, RIGHT, RIGHT]
     assert side(-5.1, 16000, goal=(59.0, 0.0)) == LEFT
+
+
+def test_rule_20_keeps_the_side_when_the_turn_onto_the_other_would_cross_e_br() -> None:
+    """Rule 20's turn check: 10 m from the held pole, with the pole 3.5 m right of the way to the goal, a vehicle
+    flying north turns onto the LEFT tangent in time and takes it; one already heading past the pole's right flank
+    (north-east at 5 m/s) would swing through E_br on that turn, so it keeps the side it holds, and slows to
+    reside_wait_fraction of the speed so that the turn fits a few cycles on."""
+    obs = static((20.0, 0.0, 2.5))
+    pos = (10.0, 0.0)
+    a = -math.asin(3.5 / 10.0)
+    desired = (5.0 * math.cos(a), 5.0 * math.sin(a))
+    goal = (pos[0] + 12.0 * desired[0], pos[1] + 12.0 * desired[1])
+
+    def flown(velocity: tuple[float, float], params: AvoidanceParams = P) -> tuple[int, float]:
+        av = Avoider(params)
+        assert av.update((2.0, 0.0), NORTH_5, NORTH_5, obs, 0, goal_ne_m=(60.0, 0.0)).side == RIGHT
+        out = av.update(pos, velocity, desired, obs, 4000, goal_ne_m=goal)
+        assert out.active and av.holding == (KNOWN, 0)
+        return out.side, math.hypot(*out.velocity_ne_m_s)
+
+    assert flown(NORTH_5)[0] == LEFT
+    side, speed = flown((4.0, 3.0))
+    assert side == RIGHT and speed <= P.reside_wait_fraction * P.max_speed_m_s + 1e-9
+    side, speed = flown((4.0, 3.0), replace(P, reside_wait_fraction=1.0))
+    assert side == RIGHT and speed > P.reside_wait_fraction * P.max_speed_m_s + 1.0
+
+
+def test_rule_21_the_stopping_guard_limits_the_approach_to_a_mover_the_box_did_not_pick() -> None:
+    """Rule 21: a pole ahead is passed RIGHT (east) while a mover abeam to the east, 4.5 m off, comes west at 2 m/s.
+    The box picks the pole; the command's approach to the mover (relative to it) is cut to what a stop short of
+    the guard's clearance allows. Another RUAV (ADS-B traffic) applies the same guard, so against it half the cut
+    is taken (stop_traffic_share). Without the rule (and with the movers' cone check off, so the guard is alone)
+    the command flies at the mover at 4 m/s."""
+    params = replace(P, crowd_horizon_s=0.0)
+    pole = static((12.0, 0.0, 2.0))
+    gap_m = 4.5 - 2.0 * R_VEH - params.stop_clearance_m
+    allowed = stopping_speed_m_s(gap_m, params.stopping)
+
+    def approach(source: int, stop_for_movers: bool = True) -> float:
+        other = ObstacleSet.build([(0.0, 4.5)], [R_VEH], [(0.0, -2.0)], source, 0, [2], 0)
+        av = Avoider(replace(params, stop_for_movers=stop_for_movers))
+        out = av.update(ORIGIN, NORTH_5, NORTH_5, merge(pole, other), 0, goal_ne_m=(60.0, 0.0))
+        assert out.active and out.obstacle_index == 0 and out.side == RIGHT, "the box avoids the pole"
+        return out.velocity_ne_m_s[1] - (-2.0)  # eastward, relative to the mover
+
+    unguarded = approach(SENSED, stop_for_movers=False)
+    assert unguarded > 2.0 * allowed
+    sensed = approach(SENSED)
+    assert sensed <= allowed + 1e-9
+    assert unguarded - approach(TRAFFIC) == pytest.approx(params.stop_traffic_share * (unguarded - sensed))
 
 
 def test_avoider_passes_the_desired_velocity_through_when_clear() -> None:
