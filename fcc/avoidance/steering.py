@@ -633,18 +633,6 @@ def _adapted(v: complex, desired: complex, det: Detection, p: AvoidanceParams, o
     return slow
 
 
-def _on_course_into(v: complex, rel: np.ndarray, velocities: np.ndarray, e_br: np.ndarray) -> np.ndarray:
-    """Rule 21's filter: per obstacle (``rel`` its center from the vehicle), whether command ``v`` held brings
-    the vehicle within E_br of it at the closest approach of the relative motion, or it is within E_br now. A
-    static obstacle always counts (rule 12 as it was). Without the filter the guard also braked two RUAVs closing
-    head-on 20 m apart that the box was already taking past each other, and cut the approach of every crowd: on
-    the crossings, paths 4 % longer."""
-    w = v - velocities  # the command relative to each
-    w2 = np.maximum((w * w.conjugate()).real, 1e-12)
-    t = np.maximum((rel * w.conjugate()).real / w2, 0.0)
-    return (np.abs(rel - w * t) < e_br) | (np.abs(rel) < e_br) | (velocities == 0)
-
-
 class SteeringAvoider:
     """ODA + OAA per FCC cycle (``OA_ALGO`` 1). Pure: no I/O, the time is passed in.
 
@@ -723,11 +711,8 @@ class SteeringAvoider:
         if p.stop_for_movers:  # the movers moved on to now, as _centers does
             z = z + vel * ((now_usec - obstacles.time_usec) * 1e-6)
         v, v0 = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1]), complex(*velocity_ne_m_s)
-        rel = z - complex(*position_ne_m)
         shares = self._split_for(obstacles)[3]
-        if p.stop_for_movers:
-            shares = np.where(_on_course_into(v, rel, vel, radii + p.half_width_m), shares, 0.0)
-        guarded = limit_approach(v, rel, radii, vel, p.vehicle_radius_m, p.stopping, v0, shares)
+        guarded = limit_approach(v, z - complex(*position_ne_m), radii, vel, p.vehicle_radius_m, p.stopping, v0, shares)
         if guarded == v:
             return out
         guarded = _limit(guarded, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)

@@ -38,7 +38,7 @@ from fcc.avoidance import (
     path_clear,
 )
 from fcc.avoidance.steering import RESIDE_FLIPS_PER_LEG
-from fcc.avoidance.stopping import limit_approach, stopping_speed_m_s
+from fcc.avoidance.stopping import stopping_speed_m_s
 from fcc.guidance import GuidanceParams, leg_guidance
 from fcc.mission.items import FENCE, MissionItem
 from hil_bridge.contract import ObstacleScan, TrafficReport
@@ -375,48 +375,28 @@ def test_rule_20_keeps_the_side_when_the_turn_onto_the_other_would_cross_e_br() 
 
 
 def test_rule_21_the_stopping_guard_limits_the_approach_to_a_mover_the_box_did_not_pick() -> None:
-    """Rule 21: a pole ahead is passed RIGHT (east) while a mover abeam to the east, 5 m off, comes west at 3 m/s.
-    The box picks the pole; the command's approach to the mover along the line between them, relative to it, is
-    cut to what a stop short of the guard's clearance allows. Another RUAV (ADS-B traffic) applies the same guard,
-    so against it half the cut is taken (stop_traffic_share). Without the rule (and with the movers' cone check
-    off, so the guard is alone) the command closes at 5 m/s."""
+    """Rule 21: a pole ahead is passed RIGHT (east) while a mover abeam to the east, 4.5 m off, comes west at 2 m/s.
+    The box picks the pole; the command's approach to the mover (relative to it) is cut to what a stop short of
+    the guard's clearance allows. Another RUAV (ADS-B traffic) applies the same guard, so against it half the cut
+    is taken (stop_traffic_share). Without the rule (and with the movers' cone check off, so the guard is alone)
+    the command flies at the mover at 4 m/s."""
     params = replace(P, crowd_horizon_s=0.0)
     pole = static((12.0, 0.0, 2.0))
-    at, vel = complex(0.0, 5.0), complex(0.0, -3.0)
-    allowed = stopping_speed_m_s(abs(at) - 2.0 * R_VEH - params.stop_clearance_m, params.stopping)
+    gap_m = 4.5 - 2.0 * R_VEH - params.stop_clearance_m
+    allowed = stopping_speed_m_s(gap_m, params.stopping)
 
     def approach(source: int, stop_for_movers: bool = True) -> float:
-        other = ObstacleSet.build([(at.real, at.imag)], [R_VEH], [(vel.real, vel.imag)], source, 0, [2], 0)
+        other = ObstacleSet.build([(0.0, 4.5)], [R_VEH], [(0.0, -2.0)], source, 0, [2], 0)
         av = Avoider(replace(params, stop_for_movers=stop_for_movers))
         out = av.update(ORIGIN, NORTH_5, NORTH_5, merge(pole, other), 0, goal_ne_m=(60.0, 0.0))
         assert out.active and out.obstacle_index == 0 and out.side == RIGHT, "the box avoids the pole"
-        return ((complex(*out.velocity_ne_m_s) - vel) * (at / abs(at)).conjugate()).real
+        return out.velocity_ne_m_s[1] - (-2.0)  # eastward, relative to the mover
 
     unguarded = approach(SENSED, stop_for_movers=False)
     assert unguarded > 2.0 * allowed
     sensed = approach(SENSED)
     assert sensed <= allowed + 1e-9
     assert unguarded - approach(TRAFFIC) == pytest.approx(params.stop_traffic_share * (unguarded - sensed))
-
-
-def test_rule_21_leaves_a_mover_alone_that_the_command_passes_clear_of() -> None:
-    """Rule 21's filter: another RUAV closing head-on on a parallel track 6 m east, 10 m off, is cut for only when
-    the command held would bring the vehicle within its E_br (the relative motion's closest approach): here it
-    passes about 4 m off, so the command is the one without the rule, where the plain guard would cut it."""
-    params = replace(P, crowd_horizon_s=0.0)
-    pole = static((12.0, 0.0, 2.0))
-    other = mover((8.0, 6.0), (-5.0, 0.0), ident=2)
-
-    def command(stop_for_movers: bool) -> complex:
-        av = Avoider(replace(params, stop_for_movers=stop_for_movers))
-        out = av.update(ORIGIN, NORTH_5, NORTH_5, merge(pole, other), 0, goal_ne_m=(60.0, 0.0))
-        return complex(*out.velocity_ne_m_s)
-
-    v = command(False)
-    assert command(True) == v
-    plain = limit_approach(v, np.array([8.0 + 6.0j]), np.array([R_VEH]), np.array([-5.0 + 0j]), R_VEH,
-                           params.stopping, complex(*NORTH_5))  # fmt: skip
-    assert abs(plain - v) > 0.5
 
 
 def test_avoider_passes_the_desired_velocity_through_when_clear() -> None:
