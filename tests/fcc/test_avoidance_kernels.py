@@ -51,8 +51,9 @@ def test_the_stopping_guard_equals_its_python_function() -> None:
     for rng, obs, p, d in _pictures(600, 4):
         v, now = rng.uniform(-5, 5, 2), rng.uniform(-5, 5, 2)
         s = p.stopping
+        shares = rng.choice((0.5, 1.0), len(obs))  # another RUAV's share, and the whole cut
         args = (v[0], v[1], d / 4.0, obs.radii_m, obs.vz, p.vehicle_radius_m, s.brake_accel_m_s2, s.reaction_s,
-                s.clearance_m, now[0], now[1])  # fmt: skip
+                s.clearance_m, now[0], now[1], shares)  # fmt: skip
         got = _limit_approach(*args)
         assert got == _limit_approach.py_func(*args)
         cut += got != (v[0], v[1])
