@@ -705,13 +705,12 @@ class SteeringAvoider:
         out = self._clear_of_movers(out, position_ne_m, velocity_ne_m_s, obstacles, now_usec, max_speed_m_s)
         if out is stopped:
             return out  # no mover in the way: stay stopped
-        z, radii, vel = self._split_for(obstacles)[2]
+        z, radii, vel, shares = self._split_for(obstacles)[2]
         if not z.size:
             return out
         if p.stop_for_movers:  # the movers moved on to now, as _centers does
             z = z + vel * ((now_usec - obstacles.time_usec) * 1e-6)
         v, v0 = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1]), complex(*velocity_ne_m_s)
-        shares = self._split_for(obstacles)[3]
         guarded = limit_approach(v, z - complex(*position_ne_m), radii, vel, p.vehicle_radius_m, p.stopping, v0, shares)
         if guarded == v:
             return out
@@ -725,7 +724,7 @@ class SteeringAvoider:
         p = self.params
         if p.crowd_horizon_s <= 0.0:
             return out
-        movers, statics = self._split_for(obstacles)[:2]
+        movers, statics, _ = self._split_for(obstacles)
         if not movers[0].size:
             return out
         v = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1])
@@ -740,9 +739,9 @@ class SteeringAvoider:
     def _split_for(self, obstacles: ObstacleSet) -> tuple[tuple[np.ndarray, ...], ...]:
         """The obstacles avoided (``sources``), once per picture: the movers (centers at the set's time,
         velocities, E_br, speeds) for rules 14-16, the static ones (centers, radii, E_br, zero velocities) for
-        rule 16, and those the stopping guard sees (centers, radii, velocities: the static ones, and with
-        ``stop_for_movers`` the movers after them; rules 12 and 21). A mover's box sees it coming, but not a mover
-        the box has not picked while another is avoided."""
+        rule 16, and those the stopping guard sees (centers, radii, velocities, the share of each cut taken: the
+        static ones, and with ``stop_for_movers`` the movers after them; rules 12 and 21). A mover's box sees it
+        coming, but not a mover the box has not picked while another is avoided."""
         got = self._split
         if got is None or got[0] is not obstacles or got[1] is not self.params:
             e, _, moving = self._arrays_for(obstacles)
@@ -750,14 +749,14 @@ class SteeringAvoider:
             movers, still = moving & avoided, ~moving & avoided
             vo, zs = obstacles.vz[movers], obstacles.z[still]
             statics = (zs, obstacles.radii_m[still], e[still], np.zeros(zs.shape, complex))
-            guard = (zs, statics[1], statics[3])
-            shares = np.ones(zs.size)
+            guard = (zs, statics[1], statics[3], np.ones(zs.size))
             if self.params.stop_for_movers and vo.size:
-                guard = (np.concatenate((zs, obstacles.z[movers])),
-                         np.concatenate((statics[1], obstacles.radii_m[movers])), np.concatenate((statics[3], vo)))
                 traffic = (obstacles.source[movers] & TRAFFIC) != 0
-                shares = np.concatenate((shares, np.where(traffic, self.params.stop_traffic_share, 1.0)))
-            split = ((obstacles.z[movers], vo, e[movers], np.abs(vo)), statics, guard, shares)
+                shares = np.where(traffic, self.params.stop_traffic_share, 1.0)  # another RUAV takes the rest
+                guard = (np.concatenate((zs, obstacles.z[movers])),
+                         np.concatenate((statics[1], obstacles.radii_m[movers])), np.concatenate((statics[3], vo)),
+                         np.concatenate((guard[3], shares)))
+            split = ((obstacles.z[movers], vo, e[movers], np.abs(vo)), statics, guard)
             got = (obstacles, self.params, split)
             self._split = got
         return got[2]

@@ -71,7 +71,7 @@ def _reach(speed_m_s: float, brake: float, reaction: float) -> float:
 def _limit_approach(v_n: float, v_e: float, d: np.ndarray, radii_m: np.ndarray, velocities: np.ndarray,
                     vehicle_radius_m: float, brake: float, reaction: float, clearance_m: float, now_n: float,
                     now_e: float, shares: np.ndarray) -> tuple[float, float]:  # fmt: skip
-    """``limit_approach`` over floats (a kernel: it runs every cycle over every static obstacle)."""
+    """``limit_approach`` over floats (a kernel: it runs every cycle over every obstacle the guard sees)."""
     n = d.size
     gap = np.empty(n)
     own = max(norm(v_n, v_e), norm(now_n, now_e))
