@@ -28,7 +28,7 @@ from enum import Enum
 
 from fcc.avoidance import AvoiderProtocol, ObstacleSet
 from fcc.control.setpoint import ControlSetpoint
-from fcc.guidance import GuidanceParams, leg_guidance
+from fcc.guidance import GuidanceParams, leg_guidance, passed_finish_line
 from fcc.mission import MissionItem, MissionSequencer
 from fcc.mission.items import MissionCommand
 from fcc.nav_state import NavState
@@ -48,6 +48,9 @@ class CommanderParams:
     max_side_speed_m_s: float = 5.0
     acceptance_radius_m: float = 2.0
     acceptance_alt_m: float = 1.0
+    # A waypoint flown through also counts as reached past its finish line within this of it (0: off); an
+    # avoidance detour that passes it wider than the acceptance radius then goes on instead of turning back.
+    pass_radius_m: float = 10.0
     takeoff_alt_m: float = 10.0
     climb_rate_m_s: float = 1.5
     land_speed_m_s: float = 0.8
@@ -93,6 +96,7 @@ class Commander:
         self.imu_failed = False
         self._hold_point: tuple[float, float, float, float] | None = None  # n, e, d, yaw
         self._leg_start: NE | None = None
+        self._leg_origin: NE | None = None  # where the leg began as planned (the avoidance restarts _leg_start)
         self._avoiding = False  # the avoider's command was flown last cycle
         self._target_down: float | None = None  # ramped height target
         self._takeoff_then_mission = False
@@ -130,7 +134,7 @@ class Commander:
         self.sequencer = MissionSequencer(self.mission)
         self.nav = None
         self.gps_ok = self.imu_failed = False
-        self._hold_point = self._leg_start = self._target_down = self._land_point = None
+        self._hold_point = self._leg_start = self._leg_origin = self._target_down = self._land_point = None
         self._avoiding = False
         self._loiter_until_usec = self._idle_since_usec = self._touchdown_since_usec = None
         self._untrusted_since_usec = None
@@ -233,7 +237,7 @@ class Commander:
     def set_current(self, seq: int) -> CommandResult:
         if not self.sequencer.set_current(seq):
             return CommandResult.DENIED
-        self._leg_start = None
+        self._leg_start = self._leg_origin = None
         self._loiter_until_usec = None
         return CommandResult.ACCEPTED
 
@@ -374,6 +378,8 @@ class Commander:
             return self._fly_to(nav, (n, e), d_goal, stop=True)
         if self._leg_start is None:
             self._leg_start = (nav.position_ned_m[0], nav.position_ned_m[1])
+        if self._leg_origin is None:
+            self._leg_origin = self._leg_start
         last = item.seq == self._last_nav_seq()
         stop = last or cmd is not MissionCommand.WAYPOINT or item.param1 > 0
         end_speed = 0.0 if stop else self._corner_speed(item, (n, e), nav)
@@ -381,7 +387,11 @@ class Commander:
         dist = math.hypot(n - nav.position_ned_m[0], e - nav.position_ned_m[1])
         radius = item.param2 if cmd is MissionCommand.WAYPOINT and item.param2 > 0 else \
             self.params.acceptance_radius_m
-        arrived = dist <= radius and abs(nav.position_ned_m[2] - d_goal) <= self.params.acceptance_alt_m
+        # A waypoint flown through is passed at its finish line as well (ArduPlane's, bounded by NAV_PASS_RAD_M).
+        passed = not stop and passed_finish_line(self._leg_origin or self._leg_start, (n, e),
+                                                 (nav.position_ned_m[0], nav.position_ned_m[1]),
+                                                 self.params.pass_radius_m)  # fmt: skip
+        arrived = (dist <= radius or passed) and abs(nav.position_ned_m[2] - d_goal) <= self.params.acceptance_alt_m
         if cmd is MissionCommand.LAND:
             if arrived or dist <= radius:
                 self._item_reached()
@@ -397,7 +407,7 @@ class Commander:
             if nav.time_usec < self._loiter_until_usec:
                 return ControlSetpoint(position_ne_m=(n, e), down_m=d_goal, yaw_rad=sp.yaw_rad)
         self._item_reached()
-        self._leg_start = (n, e)
+        self._leg_start = self._leg_origin = (n, e)
         return sp
 
     def _rtl(self, nav: NavState) -> ControlSetpoint:
@@ -544,7 +554,7 @@ class Commander:
         if mode != FlightMode.LAND:
             self._land_point = None
         if mode == FlightMode.MISSION:
-            self._leg_start = None
+            self._leg_start = self._leg_origin = None
         self.say(text, severity)
 
     def _disarm(self, text: str) -> None:

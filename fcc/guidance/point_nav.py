@@ -97,3 +97,13 @@ def leg_guidance(
     cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
     velocity = (u_d * cy - v_d * sy, u_d * sy + v_d * cy)
     return GuidanceOutput(velocity, bearing, target, cross, along, length, to_end)
+
+
+def passed_finish_line(origin_ne_m: NE, waypoint_ne_m: NE, position_ne_m: NE, within_m: float) -> bool:
+    """Whether the position is past the waypoint's finish line (the perpendicular through it to the leg from
+    ``origin_ne_m``) and no farther than ``within_m`` from the waypoint (ArduPlane's finish line, bounded)."""
+    leg_n, leg_e = waypoint_ne_m[0] - origin_ne_m[0], waypoint_ne_m[1] - origin_ne_m[1]
+    off_n, off_e = position_ne_m[0] - waypoint_ne_m[0], position_ne_m[1] - waypoint_ne_m[1]
+    if within_m <= 0.0 or math.hypot(leg_n, leg_e) < 1e-6:
+        return False
+    return off_n * leg_n + off_e * leg_e >= 0.0 and math.hypot(off_n, off_e) <= within_m
