@@ -660,6 +660,18 @@ def test_scan_tracker_follows_a_mover_turning_back_in_half_a_second() -> None:
     assert _reversal_lag_s(ScanParams(maneuver_m=math.inf)) >= 0.95, "the plain filter lags (1.0 s)"
 
 
+def test_a_still_tracks_center_stepping_takes_no_manoeuvre_gain() -> None:
+    """A still track whose center steps by just under jump_m (a pole's fit as more of it shows, before it is
+    anchored) gets beta's velocity step, not the manoeuvre's: the manoeuvre is a mover's (4x the step otherwise)."""
+    tracker, own, speeds = ScanTracker(), (0.0, 0.0), []
+    for i in range(20):
+        us = 100_000 * i
+        tracker.update(cast_scan(us, own, 0.0, [(15.0, 0.0 if i < 5 else 1.45, 1.5)]), own, 0.0, us)
+        speeds.append(math.hypot(*tracker.obstacles(us).velocities_ne_m_s[0]))
+    assert max(speeds[:5]) == 0.0
+    assert 1.0 < max(speeds) < 2.0  # beta 0.08 on the 1.45 m step, as without the manoeuvre gain
+
+
 def test_scan_cluster_marks_a_body_partly_hidden_behind_a_nearer_one() -> None:
     pole, front = (20.0, 0.0, 3.0), (8.0, 1.6, 0.8)  # the front one covers the pole's eastern half
     clusters = cluster_scan(cast_scan(0, ORIGIN, 0.0, [pole, front]), ORIGIN, 0.0)
