@@ -50,7 +50,7 @@ class CommanderParams:
     acceptance_alt_m: float = 1.0
     # A waypoint flown through also counts as reached past its finish line within this of it (0: off); an
     # avoidance detour that passes it wider than the acceptance radius then goes on instead of turning back.
-    pass_radius_m: float = 10.0
+    finish_radius_m: float = 10.0
     takeoff_alt_m: float = 10.0
     climb_rate_m_s: float = 1.5
     land_speed_m_s: float = 0.8
@@ -387,10 +387,10 @@ class Commander:
         dist = math.hypot(n - nav.position_ned_m[0], e - nav.position_ned_m[1])
         radius = item.param2 if cmd is MissionCommand.WAYPOINT and item.param2 > 0 else \
             self.params.acceptance_radius_m
-        # A waypoint flown through is passed at its finish line as well (ArduPlane's, bounded by NAV_PASS_RAD_M).
+        # A waypoint flown through is passed at its finish line as well (ArduPlane's, bounded by NAV_FINISH_RAD_M).
         passed = not stop and passed_finish_line(self._leg_origin or self._leg_start, (n, e),
                                                  (nav.position_ned_m[0], nav.position_ned_m[1]),
-                                                 self.params.pass_radius_m)  # fmt: skip
+                                                 self.params.finish_radius_m)  # fmt: skip
         arrived = (dist <= radius or passed) and abs(nav.position_ned_m[2] - d_goal) <= self.params.acceptance_alt_m
         if cmd is MissionCommand.LAND:
             if arrived or dist <= radius:

@@ -1,4 +1,4 @@
-"""A waypoint flown through is passed at its acceptance radius or at its finish line (NAV_PASS_RAD_M); one flown to
+"""A waypoint flown through is passed at its acceptance radius or at its finish line (NAV_FINISH_RAD_M); one flown to
 a stop only at its acceptance radius. The commander is fed estimates directly: the acceptance is its logic alone."""
 
 from __future__ import annotations
@@ -61,11 +61,11 @@ def _fly(c: Commander, track: list[tuple[float, float]]) -> list[int]:
 DETOUR = [(10.0, 3.0), (18.0, 6.0), (19.5, 6.0), (20.5, 6.0), (22.0, 6.0)]
 
 
-@pytest.mark.parametrize("pass_radius_m, reached", [(10.0, [0]), (5.0, []), (0.0, [])])
+@pytest.mark.parametrize("finish_radius_m, reached", [(10.0, [0]), (5.0, []), (0.0, [])])
 def test_a_waypoint_flown_through_is_passed_at_its_finish_line_within_the_pass_radius(
-    pass_radius_m: float, reached: list[int]
+    finish_radius_m: float, reached: list[int]
 ) -> None:
-    c = _flying(CommanderParams(pass_radius_m=pass_radius_m), (_item(0, 20.0, 0.0), _item(1, 20.0, 30.0)))
+    c = _flying(CommanderParams(finish_radius_m=finish_radius_m), (_item(0, 20.0, 0.0), _item(1, 20.0, 30.0)))
     assert _fly(c, DETOUR[:3]) == [], "not before the line"
     assert _fly(c, DETOUR[3:]) == reached
     assert c.sequencer.current_seq == len(reached)
