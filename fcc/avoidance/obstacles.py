@@ -289,13 +289,6 @@ class ScanParams:
     # estimate's heading error in turns move a pole's center by metres ("Far tracks" in docs/avoidance.md)
     static_speed_per_m: float = 0.05
     confirm_hits: int = 3  # scans before a track's velocity is trusted
-    # A manoeuvre (a mover turning back at the end of its beat): the clear views' residuals, low-passed with
-    # maneuver_gain, stand off the prediction by more than maneuver_m while the track moves (static_speed_m_s);
-    # the velocity then takes maneuver_beta, not beta, until they no longer do (beta alone took a second to follow
-    # a 3 m/s mover's reversal; "Manoeuvres" in docs/avoidance.md).
-    maneuver_gain: float = 0.5
-    maneuver_m: float = 0.7
-    maneuver_beta: float = 0.4
     # A center this far off the prediction is a jump, not motion (a mover's 3 m/s is 0.3 m a scan): two bodies run
     # together in the scan or parted again; the center is taken, the velocity left as it was.
     jump_m: float = 1.5
@@ -505,8 +498,6 @@ class ScanTracker:
         self._hits = np.zeros(0, dtype=np.int64)  # clear views
         self._clear = np.zeros(0, dtype=bool)  # the last view was clear: the next clear one may update the velocity
         self._still = np.zeros(0, dtype=np.int64)  # clear static views in a row (anchor_hits: anchored)
-        self._bias = np.zeros((0, 2))  # the clear views' residuals, low-passed (a manoeuvre stands off)
-        self._turning = np.zeros(0, dtype=bool)  # in a manoeuvre: the velocity's gain is maneuver_beta
         self._next_id = 1
         self._time_usec = 0
         self._own = np.zeros(2)  # where the last scan was taken from (the static test's range)
@@ -560,19 +551,10 @@ class ScanTracker:
                     res = meas_c[j] - pred[i]
                     # seen clear before, and no jump: the residual is motion (a velocity step is a measured one)
                     if self._clear[i] and res[0] * res[0] + res[1] * res[1] <= p.jump_m * p.jump_m:
-                        bias = self._bias[i] + p.maneuver_gain * (res - self._bias[i])
-                        self._bias[i] = bias
-                        # a mover's manoeuvre, held through the turn's standstill; a still track's center drifting
-                        # with the view (a pole's, before it is anchored) is not one
-                        moving = math.hypot(self._v[i, 0], self._v[i, 1]) >= p.static_speed_m_s
-                        turning = bool(bias[0] * bias[0] + bias[1] * bias[1] > p.maneuver_m * p.maneuver_m and
-                                       (moving or self._turning[i]))  # fmt: skip
-                        self._turning[i] = turning
                         self._c[i] = pred[i] + p.alpha * res
-                        self._v[i] = self._v[i] + ((p.maneuver_beta if turning else p.beta) / dt[i]) * res
+                        self._v[i] = self._v[i] + (p.beta / dt[i]) * res
                     else:  # the first clear view after a hidden one, or a jump: its center, no velocity step
                         self._c[i] = meas_c[j]
-                        self._bias[i], self._turning[i] = 0.0, False
                     self._r[i] += p.radius_gain * (meas_r[j] - self._r[i])
                     self._hits[i] += 1
                     self._clear[i] = True
@@ -596,14 +578,11 @@ class ScanTracker:
             self._hits = np.r_[self._hits, (~hidden[new]).astype(np.int64)]
             self._clear = np.r_[self._clear, ~hidden[new]]
             self._still = np.r_[self._still, (~hidden[new]).astype(np.int64)]
-            self._bias = np.vstack((self._bias, np.zeros((m, 2))))
-            self._turning = np.r_[self._turning, np.zeros(m, dtype=bool)]
 
     def _select(self, keep: NDArray[np.bool_]) -> None:
         self._ids, self._c, self._v = self._ids[keep], self._c[keep], self._v[keep]
         self._r, self._seen, self._hits = self._r[keep], self._seen[keep], self._hits[keep]
         self._clear, self._still = self._clear[keep], self._still[keep]
-        self._bias, self._turning = self._bias[keep], self._turning[keep]
 
     def _anchored(self) -> NDArray[np.bool_]:
         return self._still >= self.params.anchor_hits

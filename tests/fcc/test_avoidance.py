@@ -636,42 +636,6 @@ def test_scan_tracker_tracks_a_mover_and_keeps_a_static_one_still() -> None:
     assert len(tracker) == 0
 
 
-def _reversal_lag_s(params: ScanParams) -> float:
-    """A 1.5 m mover at 3 m/s, 12 m east of a hovering vehicle, turns back at t = 3 s (as the generated movers do
-    at the ends of their beats): how long after the turn the track's velocity is two thirds of the way round."""
-    tracker, own = ScanTracker(params), (0.0, 0.0)
-    for i in range(61):
-        t = 0.1 * i
-        north = 3.0 * t if t <= 3.0 else 9.0 - 3.0 * (t - 3.0)
-        tracker.update(cast_scan(int(t * 1e6), own, 0.0, [(north - 4.5, 12.0, 1.5)]), own, 0.0, int(t * 1e6))
-        obs = tracker.obstacles(int(t * 1e6))
-        assert len(obs) == 1
-        if t > 3.0 and obs.velocities_ne_m_s[0][0] < -2.0:
-            return t - 3.0
-        if 1.5 <= t <= 3.0:  # before the turn: the steady 3 m/s, no manoeuvre seen in the scan's quantization
-            assert obs.velocities_ne_m_s[0] == pytest.approx((3.0, 0.0), abs=0.4)
-    return math.inf
-
-
-def test_scan_tracker_follows_a_mover_turning_back_in_half_a_second() -> None:
-    """The manoeuvre gain: with the plain alpha-beta (beta 0.08) the velocity took a second to follow the turn
-    (movers-s100-00413 collided with a sensed mover that turned back 7 m away; docs/avoidance.md)."""
-    assert _reversal_lag_s(ScanParams()) <= 0.55  # 0.5 s
-    assert _reversal_lag_s(ScanParams(maneuver_m=math.inf)) >= 0.95, "the plain filter lags (1.0 s)"
-
-
-def test_a_still_tracks_center_stepping_takes_no_manoeuvre_gain() -> None:
-    """A still track whose center steps by just under jump_m (a pole's fit as more of it shows, before it is
-    anchored) gets beta's velocity step, not the manoeuvre's: the manoeuvre is a mover's (4x the step otherwise)."""
-    tracker, own, speeds = ScanTracker(), (0.0, 0.0), []
-    for i in range(20):
-        us = 100_000 * i
-        tracker.update(cast_scan(us, own, 0.0, [(15.0, 0.0 if i < 5 else 1.45, 1.5)]), own, 0.0, us)
-        speeds.append(math.hypot(*tracker.obstacles(us).velocities_ne_m_s[0]))
-    assert max(speeds[:5]) == 0.0
-    assert 1.0 < max(speeds) < 2.0  # beta 0.08 on the 1.45 m step, as without the manoeuvre gain
-
-
 def test_scan_cluster_marks_a_body_partly_hidden_behind_a_nearer_one() -> None:
     pole, front = (20.0, 0.0, 3.0), (8.0, 1.6, 0.8)  # the front one covers the pole's eastern half
     clusters = cluster_scan(cast_scan(0, ORIGIN, 0.0, [pole, front]), ORIGIN, 0.0)
