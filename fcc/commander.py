@@ -388,7 +388,7 @@ class Commander:
         radius = item.param2 if cmd is MissionCommand.WAYPOINT and item.param2 > 0 else \
             self.params.acceptance_radius_m
         # A waypoint flown through is passed at its finish line as well (ArduPlane's, bounded by NAV_FINISH_RAD_M).
-        passed = not stop and passed_finish_line(self._leg_origin or self._leg_start, (n, e),
+        passed = not stop and passed_finish_line(self._leg_origin, (n, e),
                                                  (nav.position_ned_m[0], nav.position_ned_m[1]),
                                                  self.params.finish_radius_m)  # fmt: skip
         arrived = (dist <= radius or passed) and abs(nav.position_ned_m[2] - d_goal) <= self.params.acceptance_alt_m
