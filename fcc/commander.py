@@ -380,8 +380,7 @@ class Commander:
             self._leg_start = (nav.position_ned_m[0], nav.position_ned_m[1])
         if self._leg_origin is None:
             self._leg_origin = self._leg_start
-        last = item.seq == self._last_nav_seq()
-        stop = last or cmd is not MissionCommand.WAYPOINT or item.param1 > 0
+        stop = self._stops_at(item)
         end_speed = 0.0 if stop else self._corner_speed(item, (n, e), nav)
         sp = self._fly_to(nav, (n, e), d_goal, stop=True, end_speed_m_s=end_speed)
         dist = math.hypot(n - nav.position_ned_m[0], e - nav.position_ned_m[1])
@@ -459,17 +458,30 @@ class Commander:
         return ControlSetpoint(velocity_ne_m_s=(0.0, 0.0), climb_rate_m_s=-rate)
 
     # --- helpers ----------------------------------------------------------------------------------------------
+    def _stops_at(self, item: MissionItem) -> bool:
+        """Whether the vehicle comes to rest at ``item``: the last item that moves it, anything but a plain
+        waypoint, a waypoint with a hold time. The others are flown through."""
+        return item.seq == self._last_nav_seq() or item.kind is not MissionCommand.WAYPOINT or item.param1 > 0
+
     def _corner_speed(self, item: MissionItem, corner: NE, nav: NavState) -> float:
-        """How fast to pass a waypoint the mission turns at: cruise when straight on, 1 m/s at 90 deg or more."""
+        """How fast to pass a waypoint the mission turns at: cruise when straight on, 1 m/s at 90 deg or more;
+        and never faster than the next leg can brake to a stop when the next item is one (a LAND on the waypoint
+        itself: zero, the vehicle stops there instead of overshooting into the landing)."""
         following = [it for it in self.mission[item.seq + 1:] if it.is_nav and it.has_position]
         start = self._leg_start or (nav.position_ned_m[0], nav.position_ned_m[1])
         if not following:
             return 0.0
         nxt = self._item_ne(following[0], nav)
+        next_leg_m = math.hypot(nxt[0] - corner[0], nxt[1] - corner[1])
+        brake = math.inf
+        if self._stops_at(following[0]):
+            brake = math.sqrt(2.0 * self.params.guidance.decel_m_s2 * next_leg_m)
+        if next_leg_m < 1e-3:
+            return 0.0 if brake < math.inf else self.speed_m_s  # no next leg: no turn to slow for
         a = math.atan2(corner[1] - start[1], corner[0] - start[0])
         b = math.atan2(nxt[1] - corner[1], nxt[0] - corner[0])
         turn = abs(math.remainder(b - a, 2.0 * math.pi))
-        return max(CORNER_MIN_SPEED_M_S, self.speed_m_s * math.cos(min(turn, math.pi / 2)))
+        return min(brake, max(CORNER_MIN_SPEED_M_S, self.speed_m_s * math.cos(min(turn, math.pi / 2))))
 
     def _fly_to(
         self, nav: NavState, target: NE, d_goal: float, stop: bool, end_speed_m_s: float = 0.0

@@ -31,9 +31,10 @@ def test_the_finish_line_is_the_perpendicular_through_the_waypoint_bounded() -> 
     assert not passed_finish_line((0.0, 0.0), (0.0, 20.0), (7.0, 19.5), within_m=10.0)
 
 
-def _item(seq: int, north_m: float, east_m: float, hold_s: float = 0.0) -> MissionItem:
+def _item(seq: int, north_m: float, east_m: float, hold_s: float = 0.0,
+          command: int = mavlink.MAV_CMD_NAV_WAYPOINT) -> MissionItem:  # fmt: skip
     geo = FRAME.to_geodetic(north_m, east_m, 0.0)
-    return MissionItem(seq, REL_INT, mavlink.MAV_CMD_NAV_WAYPOINT, param1=hold_s, param4=math.nan,
+    return MissionItem(seq, REL_INT, command, param1=hold_s, param4=math.nan,
                        x=round(geo.lat_deg * 1e7), y=round(geo.lon_deg * 1e7), z=10.0)  # fmt: skip
 
 
@@ -86,3 +87,25 @@ def test_the_finish_line_is_the_planned_legs_when_the_avoidance_moved_the_legs_s
     _fly(c, DETOUR[:2])
     c._leg_start = (24.0, 6.0)  # as the avoider's let-go sets it
     assert _fly(c, [(24.0, 6.0)]) == [0]
+
+
+def _speed_at(c: Commander, north_m: float) -> float:
+    """The commanded horizontal speed with the vehicle on the line east = 0 at ``north_m``, flying north."""
+    sp = c.update(_at(north_m, 0.0, 1.0), gps_ok=True, imu_failed=False)
+    assert sp is not None and sp.velocity_ne_m_s is not None
+    return math.hypot(*sp.velocity_ne_m_s)
+
+
+@pytest.mark.parametrize("land_north_m, corner_m_s", [(20.0, 0.0), (28.0, 4.0), (60.0, 5.0)])
+def test_a_waypoint_before_a_landing_is_flown_no_faster_than_the_landing_can_be_stopped_for(
+    land_north_m: float, corner_m_s: float
+) -> None:
+    """A plain waypoint followed by a LAND straight on is flown through at no more than sqrt(2 a d), d the next
+    leg (a = the guidance's 1 m/s^2 of braking; cruise 5 m/s). On the waypoint itself (every generated mission ends
+    so) that is a stop: flown at cruise into the landing, the vehicle overshot it by 2.7 m and came back."""
+    c = _flying(CommanderParams(), (_item(0, 20.0, 0.0), _item(1, land_north_m, 0.0,
+                                                               command=mavlink.MAV_CMD_NAV_LAND)))  # fmt: skip
+    c.speed_m_s = 5.0
+    for north_m in (10.0, 16.0, 19.0):  # the braking toward the corner speed, sqrt(v_end^2 + 2 a d)
+        allowed = min(5.0, math.sqrt(corner_m_s**2 + 2.0 * (20.0 - north_m)))
+        assert _speed_at(c, north_m) == pytest.approx(allowed, abs=0.05)
