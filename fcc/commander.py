@@ -56,6 +56,11 @@ class CommanderParams:
     land_speed_m_s: float = 0.8
     land_slow_speed_m_s: float = 0.4  # below land_slow_height_m
     land_slow_height_m: float = 2.0
+    # A landing's descent begins within the acceptance radius once the vehicle has slowed to this, or is within
+    # land_entry_radius_m of the point: handed over at speed, the position hold's slow pull (0.3 /s) asked for far
+    # less than the braking flown, the speed loop's integrator wound up nose-up and the vehicle then backed 1.4 m off.
+    land_entry_speed_m_s: float = 0.5
+    land_entry_radius_m: float = 0.5
     rtl_alt_m: float = 15.0
     disarm_after_idle_s: float = 10.0
     touchdown_s: float = 1.0
@@ -392,7 +397,7 @@ class Commander:
                                                  self.params.finish_radius_m)  # fmt: skip
         arrived = (dist <= radius or passed) and abs(nav.position_ned_m[2] - d_goal) <= self.params.acceptance_alt_m
         if cmd is MissionCommand.LAND:
-            if arrived or dist <= radius:
+            if self._ready_to_land(nav, dist, radius):
                 self._item_reached()
                 self._land_point = (n, e)
                 self._enter(FlightMode.LAND, "Mission: landing")
@@ -428,12 +433,19 @@ class Commander:
             assert self._hold_point is not None
             d_goal = self._hold_point[2]
             sp = self._fly_to(nav, (home[0], home[1]), d_goal, stop=True)
-            if math.hypot(home[0] - nav.position_ned_m[0], home[1] - nav.position_ned_m[1]) <= \
-                    self.params.acceptance_radius_m:
+            dist = math.hypot(home[0] - nav.position_ned_m[0], home[1] - nav.position_ned_m[1])
+            if self._ready_to_land(nav, dist, self.params.acceptance_radius_m):
                 self._land_point = (home[0], home[1])
                 self._enter(FlightMode.LAND, "RTL: landing at home")
             return sp
         return self._land(nav)
+
+    def _ready_to_land(self, nav: NavState, dist_m: float, radius_m: float) -> bool:
+        """Whether a landing point ``dist_m`` away is reached: within the acceptance radius, and slowed there or on
+        the point itself (the braking to it is flown to its end, not cut short by the position hold)."""
+        p = self.params
+        speed = math.hypot(nav.velocity_ned_m_s[0], nav.velocity_ned_m_s[1])
+        return dist_m <= radius_m and (speed <= p.land_entry_speed_m_s or dist_m <= p.land_entry_radius_m)
 
     def _land(self, nav: NavState) -> ControlSetpoint | None:
         if self._land_point is None:

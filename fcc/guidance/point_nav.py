@@ -33,6 +33,9 @@ class GuidanceParams:
     min_lookahead_m: float = 3.0  # so a hovering vehicle still has a point ahead to fly to
     tube_m: float = 1.55  # d_tube: twice the rotor radius (X-Cell 60: 0.775 m)
     decel_m_s2: float = 1.0  # planned braking for the stop at a leg's end
+    # The velocity loop follows a braking command about this late (its time constant, 0.67 s): the distance flown
+    # meanwhile at the speed now is taken off the distance left, so the braking ends at the leg's end, not past it.
+    brake_lag_s: float = 0.7
     stop_at_end: bool = True  # False when the next leg continues without a stop
     end_speed_m_s: float = 0.0  # with stop_at_end: the speed allowed at the leg's end (a corner taken flying)
 
@@ -89,7 +92,8 @@ def leg_guidance(
     bearing = yaw_rad if at_target else math.atan2(target[1] - pe, target[0] - pn)
     speed_scale = 1.0
     if params.stop_at_end:
-        reachable = math.sqrt(params.end_speed_m_s**2 + 2.0 * params.decel_m_s2 * to_end)
+        lag_m = params.brake_lag_s * math.hypot(velocity_ne_m_s[0], velocity_ne_m_s[1])
+        reachable = math.sqrt(params.end_speed_m_s**2 + 2.0 * params.decel_m_s2 * max(to_end - lag_m, 0.0))
         speed_scale = min(1.0, reachable / max(max_forward_m_s, 1e-6))
     err = wrap_pi(bearing - yaw_rad)
     u_d = max_forward_m_s * speed_scale * math.cos(err)  # eq. 16

@@ -37,10 +37,21 @@ def test_desired_speeds_eq16_17_in_the_body_frame() -> None:
 
 
 def test_past_the_end_heads_for_w_t_and_slows_to_stop() -> None:
-    stop = GuidanceParams(decel_m_s2=1.0)
+    stop = GuidanceParams(decel_m_s2=1.0, brake_lag_s=0.0)
     out = leg_guidance((0.0, 0.0), (100.0, 0.0), (98.0, 5.0), (5.0, 0.0), 0.0, 5.0, 5.0, stop)
     assert out.target_ne_m == (100.0, 0.0)
     assert math.hypot(*out.velocity_ne_m_s) == pytest.approx(math.sqrt(2 * 1.0 * math.hypot(2, 5)), rel=1e-6)
+
+
+@pytest.mark.parametrize("speed_m_s", [0.0, 2.0, 4.0])
+def test_the_braking_takes_the_velocity_loops_lag_off_the_distance_left(speed_m_s: float) -> None:
+    """sqrt(v_end^2 + 2 a (d - lag v)): the velocity loop follows a braking command about 0.7 s late, so the
+    distance flown meanwhile is taken off (without it the vehicle crossed a landing point at 2 m/s)."""
+    stop = GuidanceParams(decel_m_s2=1.0, brake_lag_s=0.7, end_speed_m_s=0.5)
+    out = leg_guidance((0.0, 0.0), (100.0, 0.0), (92.0, 0.0), (speed_m_s, 0.0), 0.0, 5.0, 5.0, stop)
+    assert out.velocity_ne_m_s[0] == pytest.approx(math.sqrt(0.25 + 2.0 * (8.0 - 0.7 * speed_m_s)), rel=1e-9)
+    near = leg_guidance((0.0, 0.0), (100.0, 0.0), (99.0, 0.0), (4.0, 0.0), 0.0, 5.0, 5.0, stop)
+    assert near.velocity_ne_m_s[0] == pytest.approx(0.5), "within the lag: the end speed, never below it"
 
 
 def test_zero_length_leg_and_wrap() -> None:

@@ -101,11 +101,27 @@ def test_a_waypoint_before_a_landing_is_flown_no_faster_than_the_landing_can_be_
     land_north_m: float, corner_m_s: float
 ) -> None:
     """A plain waypoint followed by a LAND straight on is flown through at no more than sqrt(2 a d), d the next
-    leg (a = the guidance's 1 m/s^2 of braking; cruise 5 m/s). On the waypoint itself (every generated mission ends
-    so) that is a stop: flown at cruise into the landing, the vehicle overshot it by 2.7 m and came back."""
+    leg (a = the guidance's 1 m/s^2 of braking; cruise 5 m/s; flying at 4 m/s). On the waypoint itself (every
+    generated mission ends so) that is a stop: flown at cruise into the landing, the vehicle overshot it by 2.7 m
+    and came back."""
     c = _flying(CommanderParams(), (_item(0, 20.0, 0.0), _item(1, land_north_m, 0.0,
                                                                command=mavlink.MAV_CMD_NAV_LAND)))  # fmt: skip
     c.speed_m_s = 5.0
-    for north_m in (10.0, 16.0, 19.0):  # the braking toward the corner speed, sqrt(v_end^2 + 2 a d)
-        allowed = min(5.0, math.sqrt(corner_m_s**2 + 2.0 * (20.0 - north_m)))
+    for north_m in (10.0, 16.0, 19.0):  # the braking toward the corner speed, sqrt(v_end^2 + 2 a (d - lag v))
+        allowed = min(5.0, math.sqrt(corner_m_s**2 + 2.0 * max(20.0 - north_m - 0.7 * 4.0, 0.0)))
         assert _speed_at(c, north_m) == pytest.approx(allowed, abs=0.05)
+
+
+@pytest.mark.parametrize("north_m, speed_m_s, lands", [(18.5, 2.0, False), (18.5, 0.3, True), (19.7, 2.0, True),
+                                                        (17.0, 0.1, False)])  # fmt: skip
+def test_a_landing_begins_once_the_vehicle_has_slowed_within_the_acceptance_radius(
+    north_m: float, speed_m_s: float, lands: bool
+) -> None:
+    """Within the 2 m radius of the landing point, slowed to 0.5 m/s or on the point (0.5 m): the descent begins.
+    Handed over at speed, the position hold's slow pull wound the speed loop's integrator up and the vehicle backed
+    1.4 m off the point while descending."""
+    c = _flying(CommanderParams(), (_item(0, 20.0, 0.0, command=mavlink.MAV_CMD_NAV_LAND),))
+    nav = NavState(1_000_000, (north_m, 0.0, -10.0), (speed_m_s, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    c.update(nav, gps_ok=True, imu_failed=False)
+    assert (c.mode == FlightMode.LAND) is lands
+    assert list(c.reached) == ([0] if lands else [])
