@@ -13,8 +13,9 @@ Pure functions over plain floats, horizontal plane, NE metres:
   along the way.
 
 Near the leg's end the speed is limited to what a constant deceleration can bring down to the end speed in the
-distance left (sqrt(v_end^2 + 2 a d)): zero at a stop, a corner speed where the next leg turns, so the vehicle
-arrives inside its acceptance radius and turns without overshooting the next leg.
+distance left, less what is flown before the velocity loop follows (sqrt(v_end^2 + 2 a (d - t_lag v))): zero at a
+stop, a corner speed where the next leg turns, so the vehicle arrives inside its acceptance radius and turns
+without overshooting the next leg.
 """
 
 from __future__ import annotations
