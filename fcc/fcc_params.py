@@ -43,6 +43,8 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("NAV_LOOKAHEAD_S", _G.lookahead_s, 0.2, 5.0, "s", "future-position look-ahead T (eq. 12)"),
     ParamSpec("NAV_TUBE_M", _G.tube_m, 0.2, 20.0, "m", "cross-track tube d_tube (eq. 15)"),
     ParamSpec("NAV_DECEL_M_S2", _G.decel_m_s2, 0.2, 5.0, "m/s^2", "planned braking before a stop"),
+    ParamSpec("NAV_BRAKE_LAG_S", _G.brake_lag_s, 0.0, 3.0, "s",
+              "the velocity loop's lag, its distance taken off the braking's (0: none)"),
     ParamSpec("NAV_OA_RESTART", int(_C.restart_leg_after_avoid), 0, 1, "",
               "1: a leg goes on from where the avoidance let go, 0: back onto its line", integer=True),
     ParamSpec("MIS_TAKEOFF_ALT", _C.takeoff_alt_m, 1.0, 100.0, "m", "default take-off height above home"),
@@ -106,6 +108,8 @@ SPECS: tuple[ParamSpec, ...] = (
               "of the stopping guard's cut on the approach to another RUAV, the share taken (it takes the rest)"),
     ParamSpec("OA_ESCAPE_M_S", _A.escape_speed_m_s, 0.0, 10.0, "m/s",
               "a vehicle stopped in a mover's way leaves it at up to this (0: it stays)"),  # fmt: skip
+    ParamSpec("OA_FOLLOW_DEG", _A.follow_cone_deg, 0.0, 90.0, "deg",
+              "a mover ahead going our way within this may turn back: its reversed cone is checked (0: off)"),
     ParamSpec("OA_STOP_ACC", _A.stop_accel_m_s2, 0.5, 10.0, "m/s/s", "stopping guard: the braking counted on"),
     ParamSpec("OA_STOP_LAG_S", _A.stop_reaction_s, 0.0, 3.0, "s", "stopping guard: the lag before braking"),
     ParamSpec("OA_STOP_CLR_M", _A.stop_clearance_m, 0.0, 5.0, "m", "stopping guard: the gap left when stopped"),
@@ -119,6 +123,7 @@ def make_registry() -> ParamRegistry:
 def commander_params(r: ParamRegistry) -> CommanderParams:
     guidance = GuidanceParams(
         lookahead_s=r.get("NAV_LOOKAHEAD_S"), tube_m=r.get("NAV_TUBE_M"), decel_m_s2=r.get("NAV_DECEL_M_S2"),
+        brake_lag_s=r.get("NAV_BRAKE_LAG_S"),
     )  # fmt: skip
     return CommanderParams(
         cruise_speed_m_s=r.get("NAV_SPEED_M_S"),
@@ -164,6 +169,7 @@ def avoidance_params(r: ParamRegistry) -> AvoidanceParams:
         crowd_horizon_s=r.get("OA_CROWD_T_S"),
         force_check=bool(r.get("OA_FORCE_CHK")),
         escape_speed_m_s=r.get("OA_ESCAPE_M_S"),
+        follow_cone_deg=r.get("OA_FOLLOW_DEG"),
         static_force=r.get("OA_STAT_FORCE"),
         reside_fraction=r.get("OA_RESIDE_FRAC"),
         reside_wait_fraction=r.get("OA_RESIDE_SLOW"),

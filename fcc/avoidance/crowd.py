@@ -40,6 +40,9 @@ class CrowdParams:
     left_penalty_m_s: float = 0.2  # a turn left counts this much farther than the same turn right
     accel_m_s2: float = 3.0  # how fast the vehicle's velocity turns toward a command (OA_TURN_ACC); inf: at once
     escape_speed_m_s: float = 3.0  # a stopped vehicle in a mover's way leaves it at up to this (rule 18)
+    # Rule 22: a mover ahead going the vehicle's way (both within this of the vehicle's course) may turn back, as a
+    # patrol does at the end of its beat; its reversed cone is checked too (0: off).
+    follow_cone_deg: float = 60.0
 
 
 @njit(cache=True)
@@ -188,13 +191,13 @@ def _escape(v0n: float, v0e: float, d: np.ndarray, vo: np.ndarray, e: np.ndarray
 def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.ndarray, e: np.ndarray,
            speed: np.ndarray, zs: np.ndarray, es: np.ndarray, dt_s: float, pn: float, pe: float, horizon_s: float,
            accel_m_s2: float, turn_step_deg: float, max_turn_deg: float, left_penalty_m_s: float,
-           escape_speed_m_s: float) -> tuple[float, float]:  # fmt: skip
+           escape_speed_m_s: float, follow_cone_deg: float) -> tuple[float, float]:  # fmt: skip
     """``guard_command`` over floats: the obstacles that can meet the vehicle within the horizon, the check of
-    the command against the movers, and when it is in conflict, the candidates (``_clear``; ``_escape`` for a
-    stopped command) against both."""
+    the command against the movers (and the reversed ones of those followed, rule 22), and when it is in
+    conflict, the candidates (``_clear``; ``_escape`` for a stopped command) against both."""
     stopped = norm(vn, ve) < 1e-6
     reach = max(norm(vn, ve), norm(v0n, v0e), escape_speed_m_s if stopped else 0.0)
-    n = z.size + zs.size
+    n = 2 * z.size + zs.size
     d, vs, ee = np.empty(n, np.complex128), np.zeros(n, np.complex128), np.empty(n)
     m = 0
     for k in range(z.size):  # the movers moved on to now, those that can meet the vehicle
@@ -204,6 +207,20 @@ def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.n
             m += 1
     if m == 0:
         return vn, ve
+    # rule 22: the course is the velocity now (the command's without one); a mover followed is ahead within the
+    # cone and goes the same way within it
+    un, ue = (vn, ve) if math.isnan(v0n) else (v0n, v0e)
+    own = norm(un, ue)
+    cos_cone = math.cos(math.radians(follow_cone_deg))
+    if follow_cone_deg > 0.0 and own > 0.5:
+        un, ue = un / own, ue / own
+        for k in range(m):
+            dist, vk = norm(d[k].real, d[k].imag), norm(vs[k].real, vs[k].imag)
+            ahead = d[k].real * un + d[k].imag * ue > cos_cone * dist
+            same_way = vk > 0.5 and vs[k].real * un + vs[k].imag * ue > cos_cone * vk
+            if ahead and same_way:
+                d[m], vs[m], ee[m] = d[k], -vs[k], ee[k]
+                m += 1
     movers = m
     for k in range(zs.size):  # then the static ones within reach, standing still
         dk = complex(zs[k].real - pn, zs[k].imag - pe)
@@ -233,7 +250,7 @@ def guard_command(v: complex, v0: complex, movers: tuple[np.ndarray, np.ndarray,
     z, vo, e, speed = movers
     n, e_ = _guard(v.real, v.imag, v0.real, v0.imag, z, vo, e, speed, statics[0], statics[1], dt_s, position.real,
                    position.imag, p.horizon_s, p.accel_m_s2, p.turn_step_deg, p.max_turn_deg,
-                   p.left_penalty_m_s, p.escape_speed_m_s)  # fmt: skip
+                   p.left_penalty_m_s, p.escape_speed_m_s, p.follow_cone_deg)  # fmt: skip
     return complex(n, e_)
 
 

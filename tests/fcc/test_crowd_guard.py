@@ -182,7 +182,8 @@ def test_the_kernels_give_their_python_functions_floats() -> None:
         if rng.random() < 0.3:
             v = np.zeros(2)  # stopped: the escape (rule 18)
         args = (v[0], v[1], v0[0], v0[1], d, vo, e, np.abs(vo), zs, es, 0.1, 0.5, -0.5, P.horizon_s, P.accel_m_s2,
-                P.turn_step_deg, P.max_turn_deg, P.left_penalty_m_s, P.escape_speed_m_s)  # fmt: skip
+                P.turn_step_deg, P.max_turn_deg, P.left_penalty_m_s, P.escape_speed_m_s,
+                P.follow_cone_deg if rng.random() < 0.7 else 0.0)  # fmt: skip
         assert _guard(*args) == _guard.py_func(*args)
         args = (v0[0], v0[1], d, vo, e, P.horizon_s, P.accel_m_s2, P.turn_step_deg, P.escape_speed_m_s)
         assert _escape(*args) == _escape.py_func(*args)
@@ -209,3 +210,22 @@ def test_a_stopped_vehicle_leaves_a_movers_way() -> None:
     assert gap(0j, d, vo, e) < -1.5 and gap(escape, d, vo, e) > -0.5, "the escape keeps (nearly) out of the mover"
     assert gap(escape, statics[0], np.zeros(1, complex), statics[1]) >= 0.0, "and out of the pole"
     assert guard_command(0j, 0.5 + 0.5j, movers, statics, 0.0, 0j, replace(P, escape_speed_m_s=0.0)) == 0j
+
+
+def test_a_mover_followed_is_kept_clear_of_as_if_it_turned_back() -> None:
+    """Rule 22 (mixed-s100-00139): a patrol 12 m ahead going the vehicle's way turned back at the end of its beat;
+    its track took 0.6 s to follow and the vehicle, closing at 7.5 m/s then, hit it. The command is also checked
+    against the mover's reversed cone: straight on at 5 m/s behind a 3 m/s mover it is in conflict, and the guard
+    turns it aside. A mover crossing the course, or going the other way, is not followed; OA_FOLLOW_DEG 0 is off."""
+    ahead = (np.array([12.0 + 0j]), np.array([3.0 + 0j]), np.array([3.4]), np.array([3.0]))
+    none = (np.zeros(0, complex), np.zeros(0))
+    v = 5.0 + 0j
+    assert not in_conflict(v, ahead[0], ahead[1], ahead[2], v, P), "moving on, it is not caught up within 3 s"
+    turned = guard_command(v, v, ahead, none, 0.0, 0j, P)
+    assert turned != v and not in_conflict(turned, ahead[0], -ahead[1], ahead[2], v, P)
+    assert guard_command(v, v, ahead, none, 0.0, 0j, replace(P, follow_cone_deg=0.0)) == v
+    crossing = (ahead[0], np.array([3.0j]), ahead[2], ahead[3])  # going east across the course, ahead
+    assert guard_command(v, v, crossing, none, 0.0, 0j, P) == guard_command(
+        v, v, crossing, none, 0.0, 0j, replace(P, follow_cone_deg=0.0))
+    behind = (np.array([-12.0 + 0j]), ahead[1], ahead[2], ahead[3])  # following us, not followed
+    assert guard_command(v, v, behind, none, 0.0, 0j, P) == v
