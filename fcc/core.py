@@ -83,6 +83,7 @@ class FlightComputer:
         self.fence_items: tuple[MissionItem, ...] = ()  # the GCS's fence: its exclusion circles are known obstacles
         # The obstacle picture (docs/avoidance.md): rebuilt when one of its sources changes, not every cycle.
         self.known = ObstacleSet.empty()
+        self._fence_grown: tuple[ObstacleSet, float, ObstacleSet] | None = None  # (fence, OA_FENCE_M, grown)
         self.tracker = ScanTracker()
         self.traffic = TrafficTable(radius_m=self.params.get("OA_ADSB_RAD_M"))
         self.commander.avoider = make_avoider(avoider_params(self.params))  # OA_ALGO
@@ -160,11 +161,22 @@ class FlightComputer:
         now = self.time_usec
         sources = int(self.params.get("OA_SOURCES"))
         self.commander.picture = fuse(  # None: a source left out (fuse takes it as empty; no set built for it)
-            self.known if sources & KNOWN else None,
+            self._fence_avoided() if sources & KNOWN else None,
             self.tracker.obstacles(now) if sources & SENSED else None,
             self.traffic.obstacles(now) if sources & TRAFFIC else None,
             anchored_ids=self.tracker.anchored_ids(),
         )
+
+    def _fence_avoided(self) -> ObstacleSet:
+        """The fence's circles as the avoider sees them, grown by OA_FENCE_M: each is placed through the GPS fix,
+        whose error (0.4 m per axis, correlated over 30 s) a scanned obstacle's relative position does not carry.
+        The tracker's filter of the fence's own hits keeps the circles as they are."""
+        grow = float(self.params.get("OA_FENCE_M"))
+        cached = self._fence_grown
+        if cached is None or cached[0] is not self.known or cached[1] != grow:
+            cached = (self.known, grow, self.known.grown(grow))
+            self._fence_grown = cached
+        return cached[2]
 
     def on_sensor(self, sample: SensorSample) -> ActuatorCommand:
         """One control cycle; the answer carries the sample's time (lockstep matches on it)."""

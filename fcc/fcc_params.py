@@ -14,6 +14,7 @@ from fcc.avoidance import (
     ALGORITHMS,
     ALL_SOURCES,
     DEFAULT_ALGORITHM,
+    FENCE_MARGIN_M,
     ApfParams,
     AvoidanceParams,
     AvoiderParams,
@@ -76,6 +77,8 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("OA_MARGIN_M", _A.safety_margin_m, 0.0, 10.0, "m", "safety margin around the vehicle (every OA_ALGO)"),
     ParamSpec("OA_LAT_GAIN", _A.lateral_gain_1_s, 0.0, 5.0, "1/s", "lateral force L_f (m) to speed (m/s)"),
     ParamSpec("OA_ADSB_RAD_M", 0.775, 0.1, 50.0, "m", "radius assumed for an ADS-B target"),
+    ParamSpec("OA_FENCE_M", FENCE_MARGIN_M, 0.0, 5.0, "m",
+              "a fence circle is avoided this much wider: placed through the GPS fix, it carries the fix's error"),
     # the steering behaviours beyond the paper (docs/avoidance.md; OA_ALGO 4 `paper` flies without them)
     ParamSpec("OA_ROW_FRAC", _A.right_of_way_fraction, 0.0, 1.0, "",
               "a mover with |C_y| below this x E_br is passed right (right of way)"),  # fmt: skip

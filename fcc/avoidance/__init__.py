@@ -6,6 +6,7 @@ from fcc.avoidance.base import (
     ALGORITHM_NAMES,
     ALGORITHMS,
     DEFAULT_ALGORITHM,
+    FENCE_MARGIN_M,
     SAFETY_MARGIN_M,
     AvoidanceCommand,
     AvoiderProtocol,
@@ -60,7 +61,8 @@ def make_avoider(params: AvoiderParams) -> AvoiderProtocol:
     return NoAvoider()
 
 __all__ = [
-    "ALGORITHMS", "ALGORITHM_NAMES", "DEFAULT_ALGORITHM", "SAFETY_MARGIN_M", "ApfParams", "AvoidanceCommand",
+    "ALGORITHMS", "ALGORITHM_NAMES", "DEFAULT_ALGORITHM", "FENCE_MARGIN_M", "SAFETY_MARGIN_M", "ApfParams",
+    "AvoidanceCommand",
     "AvoiderParams", "AvoiderProtocol", "NoAvoider", "OrcaAvoider", "OrcaParams", "PotentialFieldAvoider",
     "SteeringAvoider", "algorithm_code", "make_avoider",
     "ALL_SOURCES", "KNOWN", "LEFT", "RIGHT", "SENSED", "TRAFFIC", "AvoidanceOutput", "AvoidanceParams", "Avoider",

@@ -20,6 +20,9 @@ NE = tuple[float, float]
 # The margin flown around the vehicle's radius, for every algorithm. Wider than the 1.0 m a run is judged by: a
 # helicopter tracks an avoidance path to within about half a metre, and that must not come out of the clearance.
 SAFETY_MARGIN_M = 1.6
+# A fence circle is placed through the GPS fix (0.4 m per axis, correlated over 30 s), a scanned obstacle by the
+# range itself: the fence is avoided this much wider (OA_FENCE_M), the GPS error's 1.25 sigma.
+FENCE_MARGIN_M = 0.5
 
 
 @dataclass(frozen=True, slots=True)

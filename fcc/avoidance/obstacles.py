@@ -157,6 +157,13 @@ class ObstacleSet:
         return ObstacleSet(_ro(c, np.float64, (2,)), self.radii_m, self.velocities_ne_m_s, self.source,
                            self.last_seen_usec, self.ids, int(time_usec))  # fmt: skip
 
+    def grown(self, margin_m: float) -> ObstacleSet:
+        """The same obstacles with every radius grown by ``margin_m`` (self when it is 0)."""
+        if margin_m == 0.0 or not len(self):
+            return self
+        return ObstacleSet(self.centers_ne_m, _ro(self.radii_m + margin_m, np.float64), self.velocities_ne_m_s,
+                           self.source, self.last_seen_usec, self.ids, self.time_usec)  # fmt: skip
+
     def select(self, mask: ArrayLike) -> ObstacleSet:
         m = np.asarray(mask, dtype=bool)
         return ObstacleSet(_ro(self.centers_ne_m[m], np.float64, (2,)), _ro(self.radii_m[m], np.float64),
