@@ -113,6 +113,8 @@ SPECS: tuple[ParamSpec, ...] = (
               "a vehicle stopped in a mover's way leaves it at up to this (0: it stays)"),  # fmt: skip
     ParamSpec("OA_FOLLOW_DEG", _A.follow_cone_deg, 0.0, 90.0, "deg",
               "a mover ahead going our way within this may turn back: its reversed cone is checked (0: off)"),
+    ParamSpec("OA_FOLLOW_CLOSE", _A.follow_closing_m_s, 0.0, 5.0, "m/s",
+              "... when the vehicle catches up on it by this much (a RUAV flying on in the stream is not checked)"),
     ParamSpec("OA_STOP_ACC", _A.stop_accel_m_s2, 0.5, 10.0, "m/s/s", "stopping guard: the braking counted on"),
     ParamSpec("OA_STOP_LAG_S", _A.stop_reaction_s, 0.0, 3.0, "s", "stopping guard: the lag before braking"),
     ParamSpec("OA_STOP_CLR_M", _A.stop_clearance_m, 0.0, 5.0, "m", "stopping guard: the gap left when stopped"),
@@ -173,6 +175,7 @@ def avoidance_params(r: ParamRegistry) -> AvoidanceParams:
         force_check=bool(r.get("OA_FORCE_CHK")),
         escape_speed_m_s=r.get("OA_ESCAPE_M_S"),
         follow_cone_deg=r.get("OA_FOLLOW_DEG"),
+        follow_closing_m_s=r.get("OA_FOLLOW_CLOSE"),
         static_force=r.get("OA_STAT_FORCE"),
         reside_fraction=r.get("OA_RESIDE_FRAC"),
         reside_wait_fraction=r.get("OA_RESIDE_SLOW"),

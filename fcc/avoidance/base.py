@@ -21,8 +21,8 @@ NE = tuple[float, float]
 # helicopter tracks an avoidance path to within about half a metre, and that must not come out of the clearance.
 SAFETY_MARGIN_M = 1.6
 # A fence circle is placed through the GPS fix (0.4 m per axis, correlated over 30 s), a scanned obstacle by the
-# range itself: the fence is avoided this much wider (OA_FENCE_M), the GPS error's 1.25 sigma.
-FENCE_MARGIN_M = 0.5
+# range itself: the fence is avoided this much wider (OA_FENCE_M).
+FENCE_MARGIN_M = 0.25
 
 
 @dataclass(frozen=True, slots=True)

@@ -40,9 +40,11 @@ class CrowdParams:
     left_penalty_m_s: float = 0.2  # a turn left counts this much farther than the same turn right
     accel_m_s2: float = 3.0  # how fast the vehicle's velocity turns toward a command (OA_TURN_ACC); inf: at once
     escape_speed_m_s: float = 3.0  # a stopped vehicle in a mover's way leaves it at up to this (rule 18)
-    # Rule 22: a mover ahead going the vehicle's way (both within this of the vehicle's course) may turn back, as a
-    # patrol does at the end of its beat; its reversed cone is checked too (0: off).
+    # Rule 22: a mover ahead going the vehicle's way (both within this of the vehicle's course) that the vehicle
+    # catches up on (by follow_closing_m_s or more) may turn back, as a patrol does at the end of its beat; its
+    # reversed cone is checked too (0: off). Not a RUAV flying on with the stream at the same speed.
     follow_cone_deg: float = 60.0
+    follow_closing_m_s: float = 0.5
 
 
 @njit(cache=True)
@@ -191,7 +193,8 @@ def _escape(v0n: float, v0e: float, d: np.ndarray, vo: np.ndarray, e: np.ndarray
 def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.ndarray, e: np.ndarray,
            speed: np.ndarray, zs: np.ndarray, es: np.ndarray, dt_s: float, pn: float, pe: float, horizon_s: float,
            accel_m_s2: float, turn_step_deg: float, max_turn_deg: float, left_penalty_m_s: float,
-           escape_speed_m_s: float, follow_cone_deg: float) -> tuple[float, float]:  # fmt: skip
+           escape_speed_m_s: float, follow_cone_deg: float, follow_closing_m_s: float,
+           ) -> tuple[float, float]:  # fmt: skip
     """``guard_command`` over floats: the obstacles that can meet the vehicle within the horizon, the check of
     the command against the movers (and the reversed ones of those followed, rule 22), and when it is in
     conflict, the candidates (``_clear``; ``_escape`` for a stopped command) against both."""
@@ -208,7 +211,7 @@ def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.n
     if m == 0:
         return vn, ve
     # rule 22: the course is the velocity now (the command's without one); a mover followed is ahead within the
-    # cone and goes the same way within it
+    # cone, goes the same way within it, and is caught up on
     un, ue = (vn, ve) if math.isnan(v0n) else (v0n, v0e)
     own = norm(un, ue)
     cos_cone = math.cos(math.radians(follow_cone_deg))
@@ -217,8 +220,9 @@ def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.n
         for k in range(m):
             dist, vk = norm(d[k].real, d[k].imag), norm(vs[k].real, vs[k].imag)
             ahead = d[k].real * un + d[k].imag * ue > cos_cone * dist
-            same_way = vk > 0.5 and vs[k].real * un + vs[k].imag * ue > cos_cone * vk
-            if ahead and same_way:
+            along = vs[k].real * un + vs[k].imag * ue
+            same_way = vk > 0.5 and along > cos_cone * vk
+            if ahead and same_way and own - along >= follow_closing_m_s:
                 d[m], vs[m], ee[m] = d[k], -vs[k], ee[k]
                 m += 1
     movers = m
@@ -250,7 +254,7 @@ def guard_command(v: complex, v0: complex, movers: tuple[np.ndarray, np.ndarray,
     z, vo, e, speed = movers
     n, e_ = _guard(v.real, v.imag, v0.real, v0.imag, z, vo, e, speed, statics[0], statics[1], dt_s, position.real,
                    position.imag, p.horizon_s, p.accel_m_s2, p.turn_step_deg, p.max_turn_deg,
-                   p.left_penalty_m_s, p.escape_speed_m_s, p.follow_cone_deg)  # fmt: skip
+                   p.left_penalty_m_s, p.escape_speed_m_s, p.follow_cone_deg, p.follow_closing_m_s)  # fmt: skip
     return complex(n, e_)
 
 

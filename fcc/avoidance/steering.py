@@ -76,6 +76,7 @@ class AvoidanceParams:
     force_check: bool = True  # the OAA's force left out where it would turn the command into another E_br (rule 17)
     escape_speed_m_s: float = _CROWD.escape_speed_m_s  # a stopped vehicle leaves a mover's way this fast (18; 0: off)
     follow_cone_deg: float = _CROWD.follow_cone_deg  # a mover followed may turn back: its reversed cone too (22)
+    follow_closing_m_s: float = _CROWD.follow_closing_m_s  # ... when caught up on by this much (not the stream)
     static_force: float = 0.0  # the share of the OAA's lateral force flown against a static obstacle (rule 19)
     reside_fraction: float = 0.5  # a held static obstacle this x E_br across the way to the goal: the other side
     # (rule 20; 0: the side is held until the obstacle is passed)
@@ -98,7 +99,8 @@ class AvoidanceParams:
     @property
     def crowd(self) -> CrowdParams:
         return CrowdParams(horizon_s=self.crowd_horizon_s, accel_m_s2=self.turn_accel_m_s2,
-                           escape_speed_m_s=self.escape_speed_m_s, follow_cone_deg=self.follow_cone_deg)  # fmt: skip
+                           escape_speed_m_s=self.escape_speed_m_s, follow_cone_deg=self.follow_cone_deg,
+                           follow_closing_m_s=self.follow_closing_m_s)  # fmt: skip
 
 
 DEFAULT_PARAMS = AvoidanceParams()

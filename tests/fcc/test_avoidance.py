@@ -765,7 +765,7 @@ def test_fence_circle_exclusions_become_known_obstacles() -> None:
 
 
 def test_the_fence_is_avoided_wider_by_its_gps_margin() -> None:
-    """OA_FENCE_M: the fence's circles enter the avoider's picture grown by 0.5 m (they are placed through the GPS
+    """OA_FENCE_M: the fence's circles enter the avoider's picture grown by 0.25 m (they are placed through the GPS
     fix, whose error a scanned obstacle's relative position does not carry); the tracker's filter of the fence's
     own hits keeps them as they are. 0 turns it off."""
     from fcc.core import FlightComputer
@@ -773,7 +773,7 @@ def test_the_fence_is_avoided_wider_by_its_gps_margin() -> None:
     fc = FlightComputer()
     fc.known = static((35.0, 0.0, 2.5))
     fc.apply_params()
-    assert fc.commander.picture is not None and fc.commander.picture.radii_m.tolist() == [3.0]
+    assert fc.commander.picture is not None and fc.commander.picture.radii_m.tolist() == [2.75]
     assert fc.known.radii_m.tolist() == [2.5], "the fence itself is unchanged"
     fc.params.set("OA_FENCE_M", 0.0)
     fc.apply_params()

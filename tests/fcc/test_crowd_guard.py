@@ -183,7 +183,7 @@ def test_the_kernels_give_their_python_functions_floats() -> None:
             v = np.zeros(2)  # stopped: the escape (rule 18)
         args = (v[0], v[1], v0[0], v0[1], d, vo, e, np.abs(vo), zs, es, 0.1, 0.5, -0.5, P.horizon_s, P.accel_m_s2,
                 P.turn_step_deg, P.max_turn_deg, P.left_penalty_m_s, P.escape_speed_m_s,
-                P.follow_cone_deg if rng.random() < 0.7 else 0.0)  # fmt: skip
+                P.follow_cone_deg if rng.random() < 0.7 else 0.0, P.follow_closing_m_s)  # fmt: skip
         assert _guard(*args) == _guard.py_func(*args)
         args = (v0[0], v0[1], d, vo, e, P.horizon_s, P.accel_m_s2, P.turn_step_deg, P.escape_speed_m_s)
         assert _escape(*args) == _escape.py_func(*args)
@@ -216,7 +216,8 @@ def test_a_mover_followed_is_kept_clear_of_as_if_it_turned_back() -> None:
     """Rule 22 (mixed-s100-00139): a patrol 12 m ahead going the vehicle's way turned back at the end of its beat;
     its track took 0.6 s to follow and the vehicle, closing at 7.5 m/s then, hit it. The command is also checked
     against the mover's reversed cone: straight on at 5 m/s behind a 3 m/s mover it is in conflict, and the guard
-    turns it aside. A mover crossing the course, or going the other way, is not followed; OA_FOLLOW_DEG 0 is off."""
+    turns it aside. A mover crossing the course, going the other way, or flying on ahead at the vehicle's own speed
+    (a RUAV in the stream) is not followed; OA_FOLLOW_DEG 0 is off."""
     ahead = (np.array([12.0 + 0j]), np.array([3.0 + 0j]), np.array([3.4]), np.array([3.0]))
     none = (np.zeros(0, complex), np.zeros(0))
     v = 5.0 + 0j
@@ -229,3 +230,5 @@ def test_a_mover_followed_is_kept_clear_of_as_if_it_turned_back() -> None:
         v, v, crossing, none, 0.0, 0j, replace(P, follow_cone_deg=0.0))
     behind = (np.array([-12.0 + 0j]), ahead[1], ahead[2], ahead[3])  # following us, not followed
     assert guard_command(v, v, behind, none, 0.0, 0j, P) == v
+    stream = (ahead[0], np.array([4.8 + 0j]), ahead[2], np.array([4.8]))  # a RUAV ahead flying on at our speed
+    assert guard_command(v, v, stream, none, 0.0, 0j, P) == v
