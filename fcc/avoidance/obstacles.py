@@ -306,6 +306,10 @@ class ScanParams:
     anchor_gate_m: float = 1.0
     anchor_alpha: float = 0.2
     anchor_drop_after_s: float = 3.0
+    # ... but a fixed body does not walk away: an anchored track whose center has moved beyond its gate from where
+    # it was anchored, at this mean speed or more, was a slow mover anchored while its velocity was still
+    # settling; it is released with that velocity.
+    anchor_release_speed_m_s: float = STATIC_SPEED_M_S
     # A hit this close to a known obstacle's surface is that obstacle: the fence is placed by the GPS position,
     # whose error is 0.4 m per axis (1.2 m holds 99 % of it radially), and per metre of range the estimate's
     # heading error (within 1 deg in turns since the matched accelerometer comparison; docs/avoidance.md).
@@ -505,6 +509,8 @@ class ScanTracker:
         self._hits = np.zeros(0, dtype=np.int64)  # clear views
         self._clear = np.zeros(0, dtype=bool)  # the last view was clear: the next clear one may update the velocity
         self._still = np.zeros(0, dtype=np.int64)  # clear static views in a row (anchor_hits: anchored)
+        self._anchor_c = np.zeros((0, 2))  # where, and when, each track was anchored
+        self._anchor_t = np.zeros(0, dtype=np.int64)
         self._next_id = 1
         self._time_usec = 0
         self._own = np.zeros(2)  # where the last scan was taken from (the static test's range)
@@ -554,6 +560,7 @@ class ScanTracker:
                     self._r[i] += p.radius_gain * (meas_r[j] - self._r[i])
                     self._hits[i] += 1
                     self._clear[i] = True
+                    self._release_if_walking(i, t)
                 else:
                     res = meas_c[j] - pred[i]
                     # seen clear before, and no jump: the residual is motion (a velocity step is a measured one)
@@ -569,6 +576,7 @@ class ScanTracker:
                     self._still[i] = self._still[i] + 1 if slow else 0
                     if self._still[i] >= p.anchor_hits:
                         self._v[i] = 0.0
+                        self._anchor_c[i], self._anchor_t[i] = self._c[i], t
                 self._seen[i] = t
                 used[j] = True
                 dist[i, :] = np.inf
@@ -585,11 +593,25 @@ class ScanTracker:
             self._hits = np.r_[self._hits, (~hidden[new]).astype(np.int64)]
             self._clear = np.r_[self._clear, ~hidden[new]]
             self._still = np.r_[self._still, (~hidden[new]).astype(np.int64)]
+            self._anchor_c = np.vstack((self._anchor_c, meas_c[new]))
+            self._anchor_t = np.r_[self._anchor_t, np.full(m, t, dtype=np.int64)]
+
+    def _release_if_walking(self, i: int, t: int) -> None:
+        """Release anchored track ``i`` when its center has left its gate around where it was anchored at the
+        release speed or more (a body run together with it in the scan drags it only within the gate)."""
+        p = self.params
+        drift = self._c[i] - self._anchor_c[i]
+        dist = math.hypot(drift[0], drift[1])
+        age_s = (t - self._anchor_t[i]) * 1e-6
+        if dist > p.anchor_gate_m + 0.25 * self._r[i] and age_s > 0.0 and dist / age_s >= p.anchor_release_speed_m_s:
+            self._still[i] = 0
+            self._v[i] = drift / age_s
 
     def _select(self, keep: NDArray[np.bool_]) -> None:
         self._ids, self._c, self._v = self._ids[keep], self._c[keep], self._v[keep]
         self._r, self._seen, self._hits = self._r[keep], self._seen[keep], self._hits[keep]
         self._clear, self._still = self._clear[keep], self._still[keep]
+        self._anchor_c, self._anchor_t = self._anchor_c[keep], self._anchor_t[keep]
 
     def _anchored(self) -> NDArray[np.bool_]:
         return self._still >= self.params.anchor_hits

@@ -722,6 +722,28 @@ def test_scan_tracker_keeps_an_anchored_pole_through_a_mover_run_together_with_i
     assert pole_id in obs.ids.tolist(), "the pole's track kept throughout"
 
 
+
+def test_scan_tracker_releases_an_anchored_track_that_walks_away() -> None:
+    """A slow mover can be anchored while its velocity is still settling (mixed-s100-00184: a 1.16 m/s mover first
+    seen 25 m off, anchored after a second, then reported still for 8 s until it hit the vehicle). A fixed body
+    does not walk away: once the anchored center leaves its gate at 0.4 m/s or more, the track moves again. Here
+    the body stands for 1.5 s (anchored), then walks east at 1.2 m/s, 8 m off."""
+    tracker, moving = ScanTracker(), []
+    for i in range(61):
+        t = 0.1 * i
+        us = int(t * 1e6)
+        east = 1.2 * max(t - 1.5, 0.0)
+        tracker.update(cast_scan(us, ORIGIN, 0.0, [(8.0, east, 1.2)]), ORIGIN, 0.0, us)
+        if i == 14:
+            assert tracker.anchored_ids().size == 1, "standing still, it is anchored"
+        obs = tracker.obstacles(us)
+        assert len(obs) == 1, "one track throughout"
+        if i > 45:
+            moving.append(obs.velocities_ne_m_s[0])
+    assert tracker.anchored_ids().size == 0 and obs.centers_ne_m[0] == pytest.approx((8.0, 5.4), abs=0.8)
+    assert sum(v[1] > 0.5 for v in moving) >= 12, "reported moving east again"
+    assert np.mean(moving, axis=0) == pytest.approx((0.0, 1.2), abs=0.3)
+
 # --- the picture: traffic, fence, fusion ------------------------------------------------------------------------
 
 
