@@ -193,7 +193,7 @@ def _escape(v0n: float, v0e: float, d: np.ndarray, vo: np.ndarray, e: np.ndarray
 def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.ndarray, e: np.ndarray,
            speed: np.ndarray, zs: np.ndarray, es: np.ndarray, dt_s: float, pn: float, pe: float, horizon_s: float,
            accel_m_s2: float, turn_step_deg: float, max_turn_deg: float, left_penalty_m_s: float,
-           escape_speed_m_s: float, follow_cone_deg: float, follow_closing_m_s: float, want_speed_m_s: float,
+           escape_speed_m_s: float, follow_cone_deg: float, follow_closing_m_s: float,
            ) -> tuple[float, float]:  # fmt: skip
     """``guard_command`` over floats: the obstacles that can meet the vehicle within the horizon, the check of
     the command against the movers (and the reversed ones of those followed, rule 22), and when it is in
@@ -211,11 +211,9 @@ def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.n
     if m == 0:
         return vn, ve
     # rule 22: the course is the velocity now (the command's without one); a mover followed is ahead within the
-    # cone, goes the same way within it, and is caught up on, or would be at the speed the leg wants (a vehicle
-    # slowed to a slow mover's pace behind it still follows it)
+    # cone, goes the same way within it, and is caught up on
     un, ue = (vn, ve) if math.isnan(v0n) else (v0n, v0e)
     own = norm(un, ue)
-    closing = max(own, want_speed_m_s)
     cos_cone = math.cos(math.radians(follow_cone_deg))
     if follow_cone_deg > 0.0 and own > 0.5:
         un, ue = un / own, ue / own
@@ -224,7 +222,7 @@ def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.n
             ahead = d[k].real * un + d[k].imag * ue > cos_cone * dist
             along = vs[k].real * un + vs[k].imag * ue
             same_way = vk > 0.5 and along > cos_cone * vk
-            if ahead and same_way and closing - along >= follow_closing_m_s:
+            if ahead and same_way and own - along >= follow_closing_m_s:
                 d[m], vs[m], ee[m] = d[k], -vs[k], ee[k]
                 m += 1
     movers = m
@@ -246,18 +244,17 @@ def _guard(vn: float, ve: float, v0n: float, v0e: float, z: np.ndarray, vo: np.n
 
 def guard_command(v: complex, v0: complex, movers: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
                   statics: tuple[np.ndarray, np.ndarray], dt_s: float, position: complex,
-                  p: CrowdParams, want_speed_m_s: float = 0.0) -> complex:  # fmt: skip
+                  p: CrowdParams) -> complex:  # fmt: skip
     """Rules 14-16 in one call per FCC cycle. ``movers``: centers at the picture's time, velocities, E_br and
     speeds, moved on by ``dt_s`` to now; ``statics``: the static obstacles' centers and E_br. Those that can
     meet the vehicle at ``position`` within the horizon are kept; the command ``v`` is checked against the
     movers along the path flown from the velocity ``v0``, and when it is in conflict, replaced by the nearest
     candidate that enters no mover's E_br and no static one's (``clear_of_movers``): a turn away from a RUAV must
-    not be a turn into a pole (rule 16). ``want_speed_m_s``: the speed the leg asks for (rule 22's catching up)."""
+    not be a turn into a pole (rule 16)."""
     z, vo, e, speed = movers
     n, e_ = _guard(v.real, v.imag, v0.real, v0.imag, z, vo, e, speed, statics[0], statics[1], dt_s, position.real,
                    position.imag, p.horizon_s, p.accel_m_s2, p.turn_step_deg, p.max_turn_deg,
-                   p.left_penalty_m_s, p.escape_speed_m_s, p.follow_cone_deg, p.follow_closing_m_s,
-                   want_speed_m_s)  # fmt: skip
+                   p.left_penalty_m_s, p.escape_speed_m_s, p.follow_cone_deg, p.follow_closing_m_s)  # fmt: skip
     return complex(n, e_)
 
 

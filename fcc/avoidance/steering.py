@@ -705,8 +705,7 @@ class SteeringAvoider:
             return out
         # braking too: a vehicle stopped between two ways blocked must still get out of a mover's way (rule 18)
         stopped = out if out.braking else None
-        out = self._clear_of_movers(out, position_ne_m, velocity_ne_m_s, obstacles, now_usec, max_speed_m_s,
-                                    math.hypot(*desired_velocity_ne_m_s))  # fmt: skip
+        out = self._clear_of_movers(out, position_ne_m, velocity_ne_m_s, obstacles, now_usec, max_speed_m_s)
         if out is stopped:
             return out  # no mover in the way: stay stopped
         z, radii, vel, shares = self._split_for(obstacles)[2]
@@ -722,8 +721,7 @@ class SteeringAvoider:
         return replace(out, velocity_ne_m_s=(guarded.real, guarded.imag), active=True)
 
     def _clear_of_movers(self, out: AvoidanceOutput, position_ne_m: NE, velocity_ne_m_s: NE, obstacles: ObstacleSet,
-                         now_usec: int, max_speed_m_s: float | None,
-                         want_speed_m_s: float) -> AvoidanceOutput:  # fmt: skip
+                         now_usec: int, max_speed_m_s: float | None) -> AvoidanceOutput:  # fmt: skip
         """Rule 14: the command checked against every mover's collision cone at once, along the path the vehicle
         flies from its velocity now (rule 15; fcc/avoidance/crowd.py)."""
         p = self.params
@@ -735,7 +733,7 @@ class SteeringAvoider:
         v = complex(out.velocity_ne_m_s[0], out.velocity_ne_m_s[1])
         dt_s = (now_usec - obstacles.time_usec) * 1e-6  # the movers moved on to now, as _centers does
         cleared = guard_command(v, complex(*velocity_ne_m_s), movers, (statics[0], statics[2]), dt_s,
-                                complex(*position_ne_m), p.crowd, want_speed_m_s)  # fmt: skip
+                                complex(*position_ne_m), p.crowd)  # fmt: skip
         if cleared == v:
             return out
         cleared = _limit(cleared, p.max_speed_m_s if max_speed_m_s is None else max_speed_m_s)

@@ -183,7 +183,7 @@ def test_the_kernels_give_their_python_functions_floats() -> None:
             v = np.zeros(2)  # stopped: the escape (rule 18)
         args = (v[0], v[1], v0[0], v0[1], d, vo, e, np.abs(vo), zs, es, 0.1, 0.5, -0.5, P.horizon_s, P.accel_m_s2,
                 P.turn_step_deg, P.max_turn_deg, P.left_penalty_m_s, P.escape_speed_m_s,
-                P.follow_cone_deg if rng.random() < 0.7 else 0.0, P.follow_closing_m_s, 5.0 * rng.random())  # fmt: skip
+                P.follow_cone_deg if rng.random() < 0.7 else 0.0, P.follow_closing_m_s)  # fmt: skip
         assert _guard(*args) == _guard.py_func(*args)
         args = (v0[0], v0[1], d, vo, e, P.horizon_s, P.accel_m_s2, P.turn_step_deg, P.escape_speed_m_s)
         assert _escape(*args) == _escape.py_func(*args)
@@ -232,8 +232,3 @@ def test_a_mover_followed_is_kept_clear_of_as_if_it_turned_back() -> None:
     assert guard_command(v, v, behind, none, 0.0, 0j, P) == v
     stream = (ahead[0], np.array([4.8 + 0j]), ahead[2], np.array([4.8]))  # a RUAV ahead flying on at our speed
     assert guard_command(v, v, stream, none, 0.0, 0j, P) == v
-    # slowed to a slow mover's pace behind it (mixed-s100-00499: 2.5 m/s behind a 2.3 m/s patrol, 6 m back), the
-    # vehicle still follows it: the leg wants 5 m/s
-    slow = (np.array([8.0 + 0j]), np.array([2.3 + 0j]), ahead[2], np.array([2.3]))
-    assert guard_command(2.5 + 0j, 2.5 + 0j, slow, none, 0.0, 0j, P) == 2.5 + 0j
-    assert guard_command(2.5 + 0j, 2.5 + 0j, slow, none, 0.0, 0j, P, want_speed_m_s=5.0) != 2.5 + 0j
