@@ -291,9 +291,6 @@ class ScanParams:
     beta: float = 0.08  # velocity gain
     radius_gain: float = 0.3  # low-pass of the radius
     drop_after_s: float = 1.0  # a track not seen for this long is dropped
-    # ... or this long for a mover whose last view was partly hidden: passing behind a nearer body (another mover,
-    # run together with it in the scan), it coasts on its prediction until it comes out again
-    hidden_drop_after_s: float = 2.5
     static_speed_m_s: float = STATIC_SPEED_M_S  # a track slower than this is reported static (velocity 0)
     # ... plus this per metre of range: a far cluster of one or two 5 deg sectors (2.6 m wide at 30 m) and the
     # estimate's heading error in turns move a pole's center by metres ("Far tracks" in docs/avoidance.md)
@@ -622,10 +619,7 @@ class ScanTracker:
     def _life_s(self) -> FloatArray:
         """How long each track lives unseen."""
         p = self.params
-        speed = np.hypot(self._v[:, 0], self._v[:, 1])
-        mover_behind = ~self._clear & (self._hits >= p.confirm_hits) & (speed >= p.static_speed_m_s)
-        life = np.where(mover_behind, p.hidden_drop_after_s, p.drop_after_s)
-        return np.where(self._anchored(), p.anchor_drop_after_s, life)
+        return np.where(self._anchored(), p.anchor_drop_after_s, p.drop_after_s)
 
     def anchored_ids(self) -> IntArray:
         """The ids of the anchored tracks (fixed bodies: for ``fuse``)."""

@@ -744,29 +744,6 @@ def test_scan_tracker_releases_an_anchored_track_that_walks_away() -> None:
     assert sum(v[1] > 0.5 for v in moving) >= 12, "reported moving east again"
     assert np.mean(moving, axis=0) == pytest.approx((0.0, 1.2), abs=0.3)
 
-
-def test_scan_tracker_keeps_a_mover_through_its_pass_behind_a_nearer_body() -> None:
-    """A mover passing behind a nearer body is hidden for longer than the second a track lives unseen
-    (mixed-s100-00039: a fast mover behind a slow one, dropped, came out 2 m from the vehicle as part of the slow
-    one's track). A mover last seen partly hidden coasts for 2.5 s: in the picture near where it is while hidden,
-    and the same track when it comes out."""
-    tracker, pole, ids, hidden_scans = ScanTracker(), (8.0, 0.0, 2.4), set(), 0
-    for i in range(46):
-        t = 0.1 * i
-        us = int(t * 1e6)
-        mover = (16.0, -12.0 + 4.0 * t, 1.0)  # wholly behind the pole from 1.9 s to 4.1 s
-        scan = cast_scan(us, ORIGIN, 0.0, [pole, mover])
-        tracker.update(scan, ORIGIN, 0.0, us)
-        obs = tracker.obstacles(us)
-        near = np.hypot(*(obs.centers_ne_m - mover[:2]).T) < 2.5
-        hidden_scans += not any(c.range_m > 12.0 for c in cluster_scan(scan, ORIGIN, 0.0))
-        if t >= 1.0:
-            assert np.count_nonzero(near) == 1, f"the mover in the picture at {t:.1f} s"
-            assert np.any(obs.velocities_ne_m_s[near]), f"moving at {t:.1f} s"
-            ids.add(int(obs.ids[near][0]))
-    assert hidden_scans >= 20, "hidden for two seconds"
-    assert len(ids) == 1, "one track throughout"
-
 # --- the picture: traffic, fence, fusion ------------------------------------------------------------------------
 
 
