@@ -722,7 +722,6 @@ def test_scan_tracker_keeps_an_anchored_pole_through_a_mover_run_together_with_i
     assert pole_id in obs.ids.tolist(), "the pole's track kept throughout"
 
 
-
 def test_scan_tracker_releases_an_anchored_track_that_walks_away() -> None:
     """A slow mover can be anchored while its velocity is still settling (mixed-s100-00184: a 1.16 m/s mover first
     seen 25 m off, anchored after a second, then reported still for 8 s until it hit the vehicle). A fixed body
@@ -743,6 +742,7 @@ def test_scan_tracker_releases_an_anchored_track_that_walks_away() -> None:
     assert tracker.anchored_ids().size == 0 and obs.centers_ne_m[0] == pytest.approx((8.0, 5.4), abs=0.8)
     assert sum(v[1] > 0.5 for v in moving) >= 12, "reported moving east again"
     assert np.mean(moving, axis=0) == pytest.approx((0.0, 1.2), abs=0.3)
+
 
 # --- the picture: traffic, fence, fusion ------------------------------------------------------------------------
 
