@@ -29,7 +29,8 @@ from ruav_sim.figures import trajectories  # noqa: E402
 WORST = 3  # runs drawn per avoider (not for none: it is the control, its failures are the point)
 
 
-def _num(r: dict, k: str) -> float:
+def number(r: dict, k: str) -> float:
+    """Column k of a results row as a float (nan: empty or not a number)."""
     v = r.get(k, "")
     try:
         return float(v) if v not in ("", None) else math.nan
@@ -48,18 +49,18 @@ def _order(values: list[str], preferred: tuple[str, ...]) -> list[str]:
 
 def stats(rows: list[dict]) -> dict[str, float]:
     ok = [r for r in rows if not r.get("error")]
-    clear = np.array([_num(r, "min_clearance_m") for r in ok])
+    clear = np.array([number(r, "min_clearance_m") for r in ok])
     clear = clear[np.isfinite(clear)]
 
     def mean(k: str) -> float:
-        a = np.array([_num(r, k) for r in ok])
+        a = np.array([number(r, k) for r in ok])
         a = a[np.isfinite(a)]
         return float(a.mean()) if a.size else math.nan
 
     return {
         "runs": len(rows), "errors": len(rows) - len(ok),
-        "success": float(np.mean([_num(r, "success") for r in ok])) if ok else math.nan,
-        "collisions": float(np.sum([_num(r, "collisions") for r in ok])) if ok else math.nan,
+        "success": float(np.mean([number(r, "success") for r in ok])) if ok else math.nan,
+        "collisions": float(np.sum([number(r, "collisions") for r in ok])) if ok else math.nan,
         "clear_mean": float(clear.mean()) if clear.size else math.nan,
         "clear_p5": float(np.percentile(clear, 5)) if clear.size else math.nan,
         "path": mean("path_ratio"), "time": mean("time_ratio"), "loops": mean("loops"),
@@ -112,7 +113,7 @@ def _figures(rows: list[dict], avoiders: list[str], families: list[str], out: Pa
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for a in avoiders:
-        c = np.sort([_num(r, "min_clearance_m") for r in ok if r["avoider"] == a])
+        c = np.sort([number(r, "min_clearance_m") for r in ok if r["avoider"] == a])
         c = c[np.isfinite(c)]
         if c.size:
             ax.step(c, np.arange(1, c.size + 1) / c.size, where="post", label=a)
@@ -127,17 +128,18 @@ def _figures(rows: list[dict], avoiders: list[str], families: list[str], out: Pa
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
     for ax, key, label in ((axes[0], "path_ratio", "path / plan"), (axes[1], "time_ratio", "time / plan")):
-        data = [[v for v in (_num(r, key) for r in ok if r["avoider"] == a) if math.isfinite(v)] for a in avoiders]
+        data = [[v for v in (number(r, key) for r in ok if r["avoider"] == a) if math.isfinite(v)] for a in avoiders]
         ax.boxplot([d or [math.nan] for d in data], tick_labels=avoiders, showfliers=True)
         ax.set_title(label)
         ax.grid(True, axis="y", alpha=0.3)
     names.append(_save(fig, out / "ratios.png"))
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
-    data = [[v for v in (_num(r, "smoothness") for r in ok if r["avoider"] == a) if math.isfinite(v)] for a in avoiders]
+    data = [[v for v in (number(r, "smoothness") for r in ok if r["avoider"] == a) if math.isfinite(v)]
+            for a in avoiders]
     axes[0].boxplot([d or [math.nan] for d in data], tick_labels=avoiders)
     axes[0].set_title("smoothness: mean |yaw rate| (deg/s)")
-    loops = [np.mean([_num(r, "loops") for r in ok if r["avoider"] == a] or [math.nan]) for a in avoiders]
+    loops = [np.mean([number(r, "loops") for r in ok if r["avoider"] == a] or [math.nan]) for a in avoiders]
     axes[1].bar(avoiders, loops)
     axes[1].set_title("loops: extra full turns of heading per run (mean)")
     for ax in axes:
@@ -157,17 +159,17 @@ def worst(rows: list[dict], k: int = WORST) -> list[dict]:
     ok = [r for r in rows if not r.get("error")]
 
     def badness(r: dict) -> tuple[float, float]:
-        c = _num(r, "min_clearance_m")
-        return (_num(r, "success"), c if math.isfinite(c) else math.inf)
+        c = number(r, "min_clearance_m")
+        return (number(r, "success"), c if math.isfinite(c) else math.inf)
 
     return sorted(ok, key=badness)[:k]
 
 
 def _why(r: dict) -> str:
     parts = []
-    if _num(r, "collisions") > 0:
-        parts.append(f"{int(_num(r, 'collisions'))} collision(s)")
-    if not _num(r, "success") and not _num(r, "collisions") > 0:
+    if number(r, "collisions") > 0:
+        parts.append(f"{int(number(r, 'collisions'))} collision(s)")
+    if not number(r, "success") and not number(r, "collisions") > 0:
         parts.append("mission not complete")
     return ", ".join(parts) or "success"
 
@@ -188,7 +190,7 @@ def write_report(out: Path) -> Path:
         for i, r in enumerate(picked, start=1):
             fig = _worst_figure(r, out, i)
             lines.append(f"| {r['case']} | {r['avoider']} | {r['family']} | {_why(r)} "
-                         f"| {_f(_num(r, 'min_clearance_m'))} | {_f(_num(r, 'path_ratio'))} | {r.get('loops', '')} "
+                         f"| {_f(number(r, 'min_clearance_m'))} | {_f(number(r, 'path_ratio'))} | {r.get('loops', '')} "
                          f"| {f'![{fig}]({fig})' if fig else '-'} |")  # fmt: skip
         lines += ["", "Reproduce one: `ruav-sim SCENARIO --avoider NAME` (the case files are in cases/)."]
         errors = [r for r in rows if r.get("error")]
