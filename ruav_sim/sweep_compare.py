@@ -17,6 +17,7 @@ family, not on one case.
 from __future__ import annotations
 
 import argparse
+import csv
 import math
 import sys
 from dataclasses import dataclass
@@ -58,6 +59,8 @@ def load(path: Path) -> dict[Key, dict]:
         rows = read_rows(path)
     except OSError as e:
         raise CompareError(f"{path}: {e.strerror or e}") from e
+    except (csv.Error, UnicodeDecodeError) as e:
+        raise CompareError(f"{path}: not a CSV file ({e})") from e
     need = {"case", "avoider", "lane", "success", "min_clearance_m", "path_ratio", "vehicles"}
     if rows and not need <= set(rows[0]):
         raise CompareError(f"{path}: not a ruav-sweep results.csv (missing {', '.join(sorted(need - set(rows[0])))})")

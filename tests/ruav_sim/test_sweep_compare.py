@@ -79,6 +79,10 @@ def test_bad_input_is_one_line(tmp_path: Path, two: tuple[Path, Path], capsys: p
     assert main([str(other), str(two[1])]) == 2
     disjoint = _write(tmp_path / "c.csv", [_run("movers-s9-00000", 1, 2.0, 1.0)])
     assert main([str(disjoint), str(two[1])]) == 1
+    binary = tmp_path / "d.csv"
+    binary.write_bytes(b"\xff\xfe\x00case\x00\n\x80\x81")
+    assert main([str(binary), str(two[1])]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 3
+    assert len(err) == 4
     assert "missing.csv" in err[0] and "not a ruav-sweep results.csv" in err[1] and "no run in both" in err[2]
+    assert "d.csv" in err[3]
