@@ -123,10 +123,10 @@ def changed_runs(before: dict[Key, dict], after: dict[Key, dict]) -> list[str]:
         moved = abs(number(a, "path_ratio") - number(b, "path_ratio")) > PATH_MOVED
         if _bad(a) or _bad(b) or moved:
             lines.append(f"{k[0]} ({k[1]}, {k[2]}): "
-                         f"success {int(number(a, 'success'))} -> {int(number(b, 'success'))}, "
-                         f"clearance {number(a, 'min_clearance_m'):.2f} -> {number(b, 'min_clearance_m'):.2f} m, "
-                         f"path {number(a, 'path_ratio'):.2f} -> {number(b, 'path_ratio'):.2f}, "
-                         f"loops {int(number(a, 'loops'))} -> {int(number(b, 'loops'))}")  # fmt: skip
+                         f"success {_arrow(number(a, 'success'), number(b, 'success'), '.0f')}, "
+                         f"clearance {_arrow(number(a, 'min_clearance_m'), number(b, 'min_clearance_m'), '.2f')} m, "
+                         f"path {_arrow(number(a, 'path_ratio'), number(b, 'path_ratio'), '.2f')}, "
+                         f"loops {_arrow(number(a, 'loops'), number(b, 'loops'), '.0f')}")  # fmt: skip
     return lines
 
 

@@ -63,6 +63,13 @@ def test_the_runs_worth_a_look_are_listed(two: tuple[Path, Path]) -> None:
     # the path moved by 0.2; below 1 m; looped, then failed
     assert cases == ["crossing-s1-00002", "mixed-s1-00000", "mixed-s1-00001"]
     assert "success 1 -> 0" in lines[2]
+    assert "loops 1 -> 0" in lines[2]
+
+
+def test_a_blank_column_reads_as_a_dash(tmp_path: Path) -> None:
+    before = _write(tmp_path / "a.csv", [_run("mixed-s1-00000", 0, 0.5, 1.2, loops="")])
+    after = _write(tmp_path / "b.csv", [_run("mixed-s1-00000", 1, 1.5, 1.3)])
+    assert "loops - -> 0" in changed_runs(load(before), load(after))[0]
 
 
 def test_the_command_prints_the_table(two: tuple[Path, Path], capsys: pytest.CaptureFixture[str]) -> None:
